@@ -16,6 +16,8 @@ add_library(engine_ext_core STATIC
   src/timestep.cpp
   src/measures.cpp
   src/simulation.cpp
+  src/walls.cpp
+  src/state.cpp
   src/voronoi_measures.cpp)
 target_include_directories(engine_ext_core PUBLIC include ${VORO_INCLUDE})
 target_link_libraries(engine_ext_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX ${VORO_LIB})

@@ -11,8 +11,10 @@
 #include "engine_ext/measures.hpp"
 #include "engine_ext/restitution.hpp"
 #include "engine_ext/simulation.hpp"
+#include "engine_ext/state.hpp"
 #include "engine_ext/timestep.hpp"
 #include "engine_ext/voronoi_measures.hpp"
+#include "engine_ext/walls.hpp"
 
 namespace py = pybind11;
 using namespace ee;
@@ -81,102 +83,88 @@ py::dict contact_arrays(const Simulation& s) {
 
 
 
-// Full dynamic state, for exact checkpoints: a resumed run repeats the uninterrupted one
-// bit for bit (same pair list, rebuild schedule, history and accumulators).
-py::dict get_state(const Simulation& s) {
+// Exact state (engine_ext/state.hpp) <-> a dict: scalars as Python int/float, the rest as
+// float64 / int64 numpy arrays. engine_ext.state_io writes and reads such dicts.
+py::dict state_to_dict(const StateMap& m) {
   py::dict d;
-  d["state_version"] = 1;
-  d["positions_m"] = from_vec3(s.P.x);
-  d["velocities_m_per_s"] = from_vec3(s.P.v);
-  d["spins_rad_per_s"] = from_vec3(s.P.w);
-  d["cell_H_m"] = s.cell.H();
-  d["step_map"] = s.cell.step_map();
-  d["cell_H_inv"] = s.cell.H_inv();
-  d["volume_target_m3"] = s.cell.volume_target_m3();
-  d["time_s"] = s.time_s; d["step_count"] = s.step_count; d["dt_s"] = s.dt_s; d["dt_prev_s"] = s.dt_prev_s;
-  const auto& pr = s.pairs;
-  const size_t m = pr.size();
-  py::array_t<int> ij({static_cast<py::ssize_t>(m), static_cast<py::ssize_t>(2)});
-  py::array_t<int> img({static_cast<py::ssize_t>(m), static_cast<py::ssize_t>(3)});
-  py::array_t<int> flags(m);
-  py::array_t<double> scal({static_cast<py::ssize_t>(m), static_cast<py::ssize_t>(4)});
-  std::vector<Vec3> ft(m), mr(m);
-  auto wij = ij.mutable_unchecked<2>(); auto wim = img.mutable_unchecked<2>();
-  auto wf = flags.mutable_unchecked<1>(); auto ws = scal.mutable_unchecked<2>();
-  for (size_t p = 0; p < m; ++p) {
-    const auto& h = pr.history[p];
-    wij(p, 0) = pr.i[p]; wij(p, 1) = pr.j[p];
-    for (int c = 0; c < 3; ++c) wim(p, c) = pr.image[p][c];
-    wf(p) = (h.active ? 1 : 0) | (h.sliding ? 2 : 0) | (h.at_rolling_limit ? 4 : 0);
-    ws(p, 0) = h.normal_force_prev_N; ws(p, 1) = h.overlap_rate_prev; ws(p, 2) = pr.kn[p]; ws(p, 3) = pr.cn[p];
-    ft[p] = h.tangential_force; mr[p] = h.rolling_moment;
+  for (const auto& [key, a] : m) {
+    std::vector<py::ssize_t> shape(a.shape.begin(), a.shape.end());
+    if (a.shape.empty()) {
+      if (a.integer) d[key.c_str()] = py::int_(a.i.at(0));
+      else d[key.c_str()] = py::float_(a.f.at(0));
+    } else if (a.integer) {
+      py::array_t<std::int64_t> arr(shape);
+      std::copy(a.i.begin(), a.i.end(), arr.mutable_data());
+      d[key.c_str()] = arr;
+    } else {
+      py::array_t<double> arr(shape);
+      std::copy(a.f.begin(), a.f.end(), arr.mutable_data());
+      d[key.c_str()] = arr;
+    }
   }
-  d["pair_ij"] = ij; d["pair_image"] = img; d["pair_flags"] = flags; d["pair_scalars"] = scal;
-  d["pair_tangential_force_N"] = from_vec3(ft); d["pair_rolling_moment_Nm"] = from_vec3(mr);
-  d["pair_force_on_i_N"] = from_vec3(pr.force_on_i);
-  d["pair_torque_on_i_Nm"] = from_vec3(pr.torque_on_i);
-  d["pair_torque_on_j_Nm"] = from_vec3(pr.torque_on_j);
-  d["x_at_build_m"] = from_vec3(s.neighbors.x_at_build);
-  d["H_at_build_inv"] = s.neighbors.H_at_build_inv;
-  d["neighbor_rebuilds"] = s.neighbors.rebuilds;
-  const auto& e = s.energy;
-  d["energy_totals"] = std::vector<double>{e.dissipated_normal_J, e.dissipated_sliding_J, e.dissipated_rolling_J,
-                                           e.dissipated_numerical_J, e.boundary_work_J, e.gravity_work_J};
-  const auto& a = s.accumulator;
-  d["acc_scalars"] = std::vector<double>{a.eqv_strain, a.work_per_volume_Pa, a.has_last ? 1.0 : 0.0};
-  d["acc_strain"] = a.strain; d["acc_last_increment"] = a.last_increment; d["acc_last_stress_Pa"] = a.last_stress_Pa;
-  d["stress_Pa"] = s.stress_Pa;
-  d["forces_N"] = from_vec3(s.P.force); d["torques_Nm"] = from_vec3(s.P.torque);
-  if (!s.walls.empty()) throw InputError("get_state: wall-bounded scenes are not checkpointable yet");
   return d;
 }
 
-void set_state(Simulation& s, const py::dict& d) {
-  if (d["state_version"].cast<int>() != 1)
-    throw InputError("set_state: state_version " + std::to_string(d["state_version"].cast<int>()) + " is not supported (1)");
-  set_vec3(s.P.x, d["positions_m"].cast<Array>(), "positions_m");
-  set_vec3(s.P.v, d["velocities_m_per_s"].cast<Array>(), "velocities_m_per_s");
-  set_vec3(s.P.w, d["spins_rad_per_s"].cast<Array>(), "spins_rad_per_s");
-  set_vec3(s.P.force, d["forces_N"].cast<Array>(), "forces_N");
-  set_vec3(s.P.torque, d["torques_Nm"].cast<Array>(), "torques_Nm");
-  s.cell.restore(d["cell_H_m"].cast<Mat3>(), d["cell_H_inv"].cast<Mat3>(), d["step_map"].cast<Mat3>(), d["volume_target_m3"].cast<double>());
-  s.time_s = d["time_s"].cast<double>(); s.step_count = d["step_count"].cast<long>();
-  s.dt_s = d["dt_s"].cast<double>(); s.dt_prev_s = d["dt_prev_s"].cast<double>();
-  auto ij = d["pair_ij"].cast<py::array_t<int>>().unchecked<2>();
-  auto img = d["pair_image"].cast<py::array_t<int>>().unchecked<2>();
-  auto flags = d["pair_flags"].cast<py::array_t<int>>().unchecked<1>();
-  auto scal = d["pair_scalars"].cast<Array>().unchecked<2>();
-  const auto ft = to_vec3(d["pair_tangential_force_N"].cast<Array>(), "pair_tangential_force_N");
-  const auto mr = to_vec3(d["pair_rolling_moment_Nm"].cast<Array>(), "pair_rolling_moment_Nm");
-  PairList pr;
-  const size_t m = static_cast<size_t>(ij.shape(0));
-  for (size_t p = 0; p < m; ++p) {
-    if (ij(p, 0) < 0 || ij(p, 1) >= static_cast<int>(s.P.size())) throw InputError("set_state: pair index out of range");
-    pr.i.push_back(ij(p, 0)); pr.j.push_back(ij(p, 1));
-    pr.image.push_back(Image(img(p, 0), img(p, 1), img(p, 2)));
-    ContactHistory h;
-    h.active = flags(p) & 1; h.sliding = flags(p) & 2; h.at_rolling_limit = flags(p) & 4;
-    h.normal_force_prev_N = scal(p, 0); h.overlap_rate_prev = scal(p, 1);
-    h.tangential_force = ft[p]; h.rolling_moment = mr[p];
-    pr.history.push_back(h);
-    pr.kn.push_back(scal(p, 2)); pr.cn.push_back(scal(p, 3));
+StateMap state_from_dict(const py::dict& d) {
+  StateMap m;
+  for (const auto& item : d) {
+    const std::string key = py::str(item.first);
+    const py::array a = py::array::ensure(item.second);
+    if (!a) throw InputError("set_state: entry '" + key + "' is not numeric");
+    StateArray out;
+    for (py::ssize_t k = 0; k < a.ndim(); ++k) out.shape.push_back(static_cast<long>(a.shape(k)));
+    const char kind = a.dtype().kind();
+    if (kind == 'f') {
+      const auto f = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+      out.f.assign(f.data(), f.data() + f.size());
+    } else if (kind == 'i' || kind == 'u' || kind == 'b') {
+      out.integer = true;
+      const auto i = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>::ensure(a);
+      out.i.assign(i.data(), i.data() + i.size());
+    } else {
+      throw InputError("set_state: entry '" + key + "' has dtype kind '" + std::string(1, kind) + "'; allowed: numbers");
+    }
+    m[key] = std::move(out);
   }
-  pr.force_on_i = to_vec3(d["pair_force_on_i_N"].cast<Array>(), "pair_force_on_i_N");
-  pr.torque_on_i = to_vec3(d["pair_torque_on_i_Nm"].cast<Array>(), "pair_torque_on_i_Nm");
-  pr.torque_on_j = to_vec3(d["pair_torque_on_j_Nm"].cast<Array>(), "pair_torque_on_j_Nm");
-  build_gather_lists(pr, s.P.size());
-  s.pairs = std::move(pr);
-  s.neighbors.x_at_build = to_vec3(d["x_at_build_m"].cast<Array>(), "x_at_build_m");
-  s.neighbors.H_at_build_inv = d["H_at_build_inv"].cast<Mat3>();
-  s.neighbors.rebuilds = d["neighbor_rebuilds"].cast<long>();
-  const auto e = d["energy_totals"].cast<std::vector<double>>();
-  s.energy = EnergyTotals{e.at(0), e.at(1), e.at(2), e.at(3), e.at(4), e.at(5)};
-  const auto a = d["acc_scalars"].cast<std::vector<double>>();
-  s.accumulator.eqv_strain = a.at(0); s.accumulator.work_per_volume_Pa = a.at(1); s.accumulator.has_last = a.at(2) > 0;
-  s.accumulator.strain = d["acc_strain"].cast<Mat3>();
-  s.accumulator.last_increment = d["acc_last_increment"].cast<Mat3>();
-  s.accumulator.last_stress_Pa = d["acc_last_stress_Pa"].cast<Mat3>();
-  s.stress_Pa = d["stress_Pa"].cast<Mat3>();
+  return m;
+}
+
+py::dict wall_dict(const WallState& w) {
+  py::dict d;
+  const Wall& s = w.wall;
+  static const char* shapes[] = {"plane", "cell_face", "cylinder"};
+  d["shape"] = shapes[static_cast<int>(s.shape)];
+  d["point_m"] = s.point_m; d["normal"] = s.normal; d["axis"] = s.axis; d["side"] = s.side;
+  d["radius_m"] = s.radius_m; d["length_m"] = s.length_m; d["young_Pa"] = s.young_Pa; d["mu"] = s.mu;
+  d["mu_rolling"] = s.mu_rolling; d["no_slip"] = s.no_slip; d["no_roll"] = s.no_roll;
+  d["velocity_m_per_s"] = s.velocity_m_per_s; d["area_m2"] = w.area_m2;
+  static const char* controls[] = {"velocity", "hold", "program", "servo"};
+  d["control"] = controls[w.control.index()];
+  d["force_on_wall_N"] = w.force_on_wall_N; d["normal_force_N"] = w.normal_force_N;
+  return d;
+}
+
+py::dict wall_contact_arrays(const Simulation& s) {
+  const auto& wc = s.wall_contacts;
+  std::vector<int> wall, particle;
+  std::vector<Vec3> force, ft;
+  std::vector<double> fn;
+  std::vector<int> sliding;
+  for (size_t q = 0; q < wc.size(); ++q) {
+    const auto& h = wc.history[q];
+    if (!h.active || h.normal_force_prev_N <= 0) continue;
+    wall.push_back(wc.wall[q]); particle.push_back(wc.particle[q]);
+    force.push_back(wc.force_on_particle[q]); ft.push_back(h.tangential_force);
+    fn.push_back(h.normal_force_prev_N); sliding.push_back(h.sliding);
+  }
+  py::dict d;
+  d["wall"] = py::array_t<int>(wall.size(), wall.data());
+  d["particle"] = py::array_t<int>(particle.size(), particle.data());
+  d["force_on_particle_N"] = from_vec3(force);
+  d["tangential_force_on_particle_N"] = from_vec3(ft);
+  d["normal_force_N"] = py::array_t<double>(fn.size(), fn.data());
+  d["sliding"] = py::array_t<int>(sliding.size(), sliding.data());
+  return d;
 }
 
 }  // namespace
@@ -216,15 +204,28 @@ PYBIND11_MODULE(_core, m) {
       .def("validate", &Material::validate)
       .def("damping_ratio", &Material::damping_ratio);
 
-  py::class_<PlaneWall>(m, "PlaneWall")
+  py::enum_<WallShape>(m, "WallShape")
+      .value("plane", WallShape::plane)
+      .value("cell_face", WallShape::cell_face)
+      .value("cylinder", WallShape::cylinder);
+
+  py::class_<Wall>(m, "Wall")
       .def(py::init<>())
-      .def_readwrite("position_m", &PlaneWall::position_m)
-      .def_readwrite("normal_sign", &PlaneWall::normal_sign)
-      .def_readwrite("velocity_m_per_s", &PlaneWall::velocity_m_per_s)
-      .def_readwrite("young_Pa", &PlaneWall::young_Pa)
-      .def_readwrite("no_slip", &PlaneWall::no_slip)
-      .def_readwrite("mu", &PlaneWall::mu)
-      .def_readwrite("mu_rolling", &PlaneWall::mu_rolling);
+      .def_readwrite("shape", &Wall::shape)
+      .def_readwrite("point_m", &Wall::point_m)
+      .def_readwrite("normal", &Wall::normal)
+      .def_readwrite("axis", &Wall::axis)
+      .def_readwrite("side", &Wall::side)
+      .def_readwrite("radius_m", &Wall::radius_m)
+      .def_readwrite("length_m", &Wall::length_m)
+      .def_readwrite("young_Pa", &Wall::young_Pa)
+      .def_readwrite("mu", &Wall::mu)
+      .def_readwrite("mu_rolling", &Wall::mu_rolling)
+      .def_readwrite("no_slip", &Wall::no_slip)
+      .def_readwrite("no_roll", &Wall::no_roll)
+      .def_readwrite("velocity_m_per_s", &Wall::velocity_m_per_s)
+      .def_readwrite("area_m2", &Wall::area_m2)
+      .def("validate", [](const Wall& w) { w.validate("wall"); });
 
   py::class_<Options>(m, "Options")
       .def(py::init<>())
@@ -278,11 +279,11 @@ PYBIND11_MODULE(_core, m) {
 
   py::class_<Simulation>(m, "Simulation")
       .def(py::init([](const Array& x, const std::vector<double>& r, const Mat3& H, std::array<bool, 3> periodic,
-                       const Material& mat, const Options& opt, const std::vector<PlaneWall>& walls, double N, double dt) {
+                       const Material& mat, const Options& opt, const std::vector<Wall>& walls, double N, double dt) {
              return new Simulation(to_vec3(x, "positions_m"), r, H, periodic, mat, opt, walls, N, dt);
            }),
            py::arg("positions_m"), py::arg("radii_m"), py::arg("cell_H_m"), py::arg("periodic") = std::array<bool, 3>{true, true, true},
-           py::arg("material") = Material(), py::arg("options") = Options(), py::arg("walls") = std::vector<PlaneWall>(),
+           py::arg("material") = Material(), py::arg("options") = Options(), py::arg("walls") = std::vector<Wall>(),
            py::arg("steps_per_cycle_N") = 15.0, py::arg("dt_s") = -1.0)
       .def("step", &Simulation::step)
       .def("run", [](Simulation& s, long n) {
@@ -337,15 +338,73 @@ PYBIND11_MODULE(_core, m) {
              if (p.start_time_s < 0) p.start_time_s = s.time_s;  // the path starts now
              s.controller = p;
            })
-      .def("get_state", &get_state, "Full dynamic state (dict of arrays) for exact checkpoints.")
-      .def("set_state", &set_state, py::arg("state"), "Restores get_state() output exactly.")
+      .def("get_state", [](const Simulation& s) { return state_to_dict(save_state(s)); },
+           "Exact state (dict of numbers and arrays; engine_ext.state_io stores it): set_state of it on a "
+           "Simulation of the same scene continues bit for bit.")
+      .def("set_state", [](Simulation& s, const py::dict& d) { load_state(s, state_from_dict(d)); }, py::arg("state"),
+           "Restores get_state() output (version 1 or 2), checked whole before anything changes. The material "
+           "and solver options stay this Simulation's; gravity, walls and controllers come from the state.")
       .def("set_stress_servo", [](Simulation& s, StressServo c) { c.validate(); s.controller = c; })
-      .def("set_wall_velocity", [](Simulation& s, size_t k, const Vec3& v) {
-             if (k >= s.walls.size()) throw InputError("wall index " + std::to_string(k) + " out of range [0, " + std::to_string(s.walls.size()) + ")");
-             s.walls[k].wall.velocity_m_per_s = v;
-           })
-      .def("wall_positions_m", [](const Simulation& s) { std::vector<double> z; for (auto& w : s.walls) z.push_back(w.wall.position_m); return z; })
+      .def("set_gravity", &Simulation::set_gravity, py::arg("gravity_m_per_s2"))
+      .def_property_readonly("gravity_m_per_s2", [](const Simulation& s) { return s.options.gravity_m_per_s2; })
+      .def_property_readonly("n_walls", [](const Simulation& s) { return s.walls.size(); })
+      .def("walls", [](const Simulation& s) { py::list l; for (const auto& w : s.walls) l.append(wall_dict(w)); return l; },
+           "Each wall: shape, geometry, law, velocity of the coming step, controller, force on it (N).")
+      .def("set_wall_velocity", [](Simulation& s, size_t k, const Vec3& v) { s.set_wall_control(k, WallVelocity{v}); },
+           py::arg("k"), py::arg("velocity_m_per_s"))
+      .def("hold_wall", [](Simulation& s, size_t k) { s.set_wall_control(k, WallHold{}); }, py::arg("k"),
+           "The wall stays where it is (two held walls: constant volume while another wall shears).")
+      .def("set_wall_program", [](Simulation& s, size_t k, const Vec3& direction, double rate_m_per_s, double amplitude_m,
+                                  double frequency_hz, double phase_rad, double ramp_cycles, double start_time_s) {
+             WallProgram g;
+             g.direction = direction; g.rate_m_per_s = rate_m_per_s; g.amplitude_m = amplitude_m;
+             g.frequency_hz = frequency_hz; g.phase_rad = phase_rad; g.ramp_cycles = ramp_cycles;
+             g.start_time_s = start_time_s;
+             s.set_wall_control(k, g);
+           }, py::arg("k"), py::arg("direction"), py::arg("rate_m_per_s") = 0.0, py::arg("amplitude_m") = 0.0,
+           py::arg("frequency_hz") = 1.0, py::arg("phase_rad") = 0.0, py::arg("ramp_cycles") = 0.0,
+           py::arg("start_time_s") = -1.0,
+           "Displacement u(t) = rate tau + amplitude ramp sin(2 pi f tau + phase) along direction from where the "
+           "wall is now (tau = t - start); positions are exact, not summed.")
+      .def("set_wall_servo", [](Simulation& s, size_t k, double target_Pa, double max_speed_m_per_s,
+                                double relaxation_steps, double stress_tolerance, double unbalanced_tolerance,
+                                long hold_steps) {
+             WallServo v;
+             v.target_Pa = target_Pa; v.max_speed_m_per_s = max_speed_m_per_s; v.relaxation_steps = relaxation_steps;
+             v.stress_tolerance = stress_tolerance; v.unbalanced_tolerance = unbalanced_tolerance;
+             v.hold_steps = hold_steps;
+             s.set_wall_control(k, v);
+           }, py::arg("k"), py::arg("target_Pa"), py::arg("max_speed_m_per_s") = 0.01,
+           py::arg("relaxation_steps") = 2000.0, py::arg("stress_tolerance") = 1e-3,
+           py::arg("unbalanced_tolerance") = 0.01, py::arg("hold_steps") = 200,
+           "Moves the wall along its normal to a compression-positive normal stress target (Pa), at a capped speed.")
+      .def("set_wall_law", &Simulation::set_wall_law, py::arg("k"), py::arg("young_Pa"), py::arg("mu"),
+           py::arg("mu_rolling"), py::arg("no_slip"), py::arg("no_roll"))
+      .def("wall_points_m", [](const Simulation& s) { std::vector<Vec3> p; for (auto& w : s.walls) p.push_back(w.wall.point_m); return p; })
+      .def("wall_positions_m", [](const Simulation& s) {
+             std::vector<double> z; for (auto& w : s.walls) z.push_back(w.wall.point_m.dot(w.wall.normal)); return z;
+           }, "Each wall's point projected on its normal (m): a horizontal wall's height.")
       .def("wall_forces_N", [](const Simulation& s) { std::vector<Vec3> f; for (auto& w : s.walls) f.push_back(w.force_on_wall_N); return f; })
+      .def("wall_stresses", [](const Simulation& s) {
+             py::list l;
+             for (const auto& w : wall_stresses(s)) {
+               py::dict d;
+               d["normal_stress_Pa"] = w.normal_stress_Pa; d["area_m2"] = w.area_m2; d["force_on_wall_N"] = w.force_on_wall_N;
+               l.append(d);
+             }
+             return l;
+           }, "Per wall: compression-positive normal stress F_n/A (Pa; NaN without an area), area, force on it.")
+      .def("boundary_stress_Pa", [](const Simulation& s) { return boundary_stress(s); },
+           "Wall-force stress of a closed box: -(1/V) sum f (x) x_contact over wall contacts, compression-positive.")
+      .def("region_stress", [](const Simulation& s, const Vec3& lo, const Vec3& hi, bool fractional) {
+             const RegionStress r = region_stress(s, Region{lo, hi, fractional});
+             py::dict d;
+             d["stress_Pa"] = r.stress_Pa; d["volume_m3"] = r.volume_m3; d["n_particles"] = r.n_particles;
+             return d;
+           }, py::arg("lo"), py::arg("hi"), py::arg("fractional") = true,
+           "Love-Weber stress (compression-positive) of the particles with centres in the box [lo, hi) "
+           "(fractional cell coordinates by default, else m), over the region's volume.")
+      .def("wall_contacts", &wall_contact_arrays, "Force-carrying particle-wall contacts as arrays.")
       .def("stress_Pa", [](const Simulation& s) { return s.stress_Pa; }, "Love-Weber stress, compression-positive (Pa).")
       .def("rebuild_neighbors", &Simulation::rebuild_neighbors)
       .def("unbalanced_force_ratio", [](const Simulation& s) { return unbalanced_force_ratio(s); })

@@ -26,10 +26,39 @@ PeriodicCell::PeriodicCell(const Mat3& H, std::array<bool, 3> periodic) : H_(H),
                      "; the cell vectors (columns) must be finite and right-handed (det > 0)");
   H_inv_ = H_.inverse();
   volume_target_m3_ = det;
+  all_periodic_ = periodic[0] && periodic[1] && periodic[2];
+  // A periodic vector must not reach along a non-periodic axis (the walls there would cut it).
+  for (int a = 0; a < 3; ++a)
+    for (int c = 0; c < 3; ++c)
+      if (periodic[a] && !periodic[c] && std::abs(H(c, a)) > 1e-12 * H.col(a).norm())
+        throw InputError("cell_H: periodic cell vector " + std::to_string(a) + " has a component " +
+                         std::to_string(H(c, a)) + " m along the non-periodic axis " + std::to_string(c) +
+                         "; allowed: 0");
+}
+
+void PeriodicCell::check_block_form(const Mat3& A, const char* what) const {
+  // Along a non-periodic axis the cell may stretch and shear over the periodic ones, but must
+  // not carry the periodic vectors out of their plane (row non-periodic, column periodic = 0).
+  if (all_periodic_) return;
+  for (int c = 0; c < 3; ++c)
+    for (int b = 0; b < 3; ++b)
+      if (!periodic_[c] && periodic_[b] && A(c, b) != 0.0)
+        throw InputError(std::string(what) + "(" + std::to_string(c) + ", " + std::to_string(b) + ") = " +
+                         std::to_string(A(c, b)) + ": must be 0 (row of a non-periodic axis, column of a periodic one)");
+}
+
+void PeriodicCell::set_particle_map() {
+  if (all_periodic_) return;
+  Ep_.setIdentity();
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b)
+      if (periodic_[a] && periodic_[b]) Ep_(a, b) = E_(a, b);
+  Ep_inv_ = Ep_.inverse();
 }
 
 void PeriodicCell::set_velocity_gradient(const Mat3& L, double dt_s) {
   if (!L.allFinite()) throw InputError("velocity_gradient: must be finite");
+  check_block_form(L, "velocity_gradient");
   L_ = L;
   Mat3 E = matrix_exponential(L * dt_s);
   // Remove the truncation/round-off bias of det E so that det H does not drift.
@@ -37,14 +66,17 @@ void PeriodicCell::set_velocity_gradient(const Mat3& L, double dt_s) {
   E_ = E;
   E_inv_ = E.inverse();
   det_factor_ = std::exp(L.trace() * dt_s);
+  set_particle_map();
 }
 
 void PeriodicCell::set_step_map(const Mat3& E, double dt_s, double det_factor) {
   if (!E.allFinite() || E.determinant() <= 0.0) throw InputError("step_map: must be finite with det > 0");
+  check_block_form(E, "step_map");
   E_ = E;
   E_inv_ = E.inverse();
   L_ = (E - Mat3::Identity()) / dt_s;  // first-order estimate, for reporting only
   det_factor_ = det_factor > 0 ? det_factor : E.determinant();
+  set_particle_map();
 }
 
 void PeriodicCell::advance() {
@@ -53,14 +85,22 @@ void PeriodicCell::advance() {
   const double fix = std::cbrt(volume_target_m3_ / H_.determinant());
   H_ *= fix;
   H_inv_ = H_inv_ * E_inv_ / fix;
+  if (!all_periodic_) {
+    G_ = Ep_ * G_;
+    G_inv_ = G_inv_ * Ep_inv_;
+  }
 }
 
-void PeriodicCell::restore(const Mat3& H, const Mat3& H_inv, const Mat3& E, double volume_target_m3) {
+void PeriodicCell::restore(const Mat3& H, const Mat3& H_inv, const Mat3& E, double volume_target_m3, const Mat3& G,
+                           const Mat3& G_inv) {
   H_ = H;
   H_inv_ = H_inv;  // as accumulated, not recomputed: keeps a resumed run bitwise identical
   E_ = E;
   E_inv_ = E.inverse();
   volume_target_m3_ = volume_target_m3;
+  G_ = G;
+  G_inv_ = G_inv;
+  set_particle_map();
 }
 
 double PeriodicCell::width_m(int axis) const {

@@ -17,7 +17,7 @@ inline Vec3 local_damping(const Vec3& f, const Vec3& v, double alpha) {
 IntegrationSums integrate(Particles& P, const PeriodicCell& cell, const Mat3& F_since_build,
                           const std::vector<Vec3>& x_at_build, const Options& opt, double dt) {
   const long n = static_cast<long>(P.size());
-  const Mat3& E = cell.step_map();
+  const Mat3& E = cell.particle_map();  // the affine field acts along periodic axes only
   const bool affine = !E.isIdentity(0.0);
   const bool gravity = !opt.gravity_m_per_s2.isZero(0.0);
   const double alpha = opt.local_damping;

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
+#include "engine_ext/mixing.hpp"
 #include "engine_ext/simulation.hpp"
 
 namespace ee {
@@ -51,7 +53,12 @@ ContactStats contact_stats(const Simulation& sim) {
 double unbalanced_force_ratio(const Simulation& sim) {
   const auto& P = sim.P;
   double net = 0.0;
-  for (size_t p = 0; p < P.size(); ++p) net += P.force[p].norm();
+  const Vec3& g = sim.options.gravity_m_per_s2;
+  if (g.isZero(0.0)) {
+    for (size_t p = 0; p < P.size(); ++p) net += P.force[p].norm();
+  } else {  // at rest under gravity the contacts carry the weight
+    for (size_t p = 0; p < P.size(); ++p) net += (P.force[p] + P.mass_kg[p] * g).norm();
+  }
   double contact = 0.0;
   long nc = 0;
   for (size_t p = 0; p < sim.pairs.size(); ++p)
@@ -96,26 +103,111 @@ EnergyState energy_state(const Simulation& sim) {
     e.elastic_normal_J += 0.5 * kn * s * s;
     e.elastic_tangential_J += 0.5 * h.tangential_force.squaredNorm() / kt;
     if (sim.options.rolling) {
-      const double li = P.radius_m[i] - 0.5 * s, lj = P.radius_m[j] - 0.5 * s;
-      const double Rr = li * lj / (li + lj);
+      const double Rr = rolling_radius(P.radius_m[i] - 0.5 * s, P.radius_m[j] - 0.5 * s);
       e.elastic_rolling_J += 0.5 * h.rolling_moment.squaredNorm() / (Rr * Rr * kt);
     }
   }
-  for (const auto& ws : sim.walls)
-    for (size_t p = 0; p < P.size(); ++p) {
-      const ContactHistory& h = ws.history[p];
-      if (!h.active) continue;
-      const double r = P.radius_m[p];
-      const double s = r - ws.wall.normal_sign * (P.x[p][2] - ws.wall.position_m);
-      if (s <= 0) continue;
-      const double kn = series_stiffness(body_stiffness(sim.material.young_Pa, 2 * r), body_stiffness(ws.wall.young_Pa, 2 * r));
-      const double kt = rk * kn, lever = r - 0.5 * s;
-      e.elastic_normal_J += 0.5 * kn * s * s;
-      e.elastic_tangential_J += 0.5 * h.tangential_force.squaredNorm() / kt;
-      if (sim.options.rolling) e.elastic_rolling_J += 0.5 * h.rolling_moment.squaredNorm() / (lever * lever * kt);
-    }
+  const auto& wc = sim.wall_contacts;
+  for (size_t q = 0; q < wc.size(); ++q) {
+    const ContactHistory& h = wc.history[q];
+    if (!h.active) continue;
+    const int p = wc.particle[q];
+    const Wall& w = sim.walls[wc.wall[q]].wall;
+    const double r = P.radius_m[p];
+    const double s = wall_overlap_m(w, sim.cell, P.x[p], r);
+    if (s <= 0) continue;
+    const ContactConstants c = mix_wall(sim.material, sim.damping_ratio, r, P.mass_kg[p], w.young_Pa, w.mu,
+                                        w.mu_rolling, w.no_slip, w.no_roll);
+    const double Rr = rolling_radius(r - 0.5 * s, std::numeric_limits<double>::infinity());
+    e.elastic_normal_J += 0.5 * c.kn * s * s;
+    e.elastic_tangential_J += 0.5 * h.tangential_force.squaredNorm() / c.kt;
+    if (sim.options.rolling) e.elastic_rolling_J += 0.5 * h.rolling_moment.squaredNorm() / (Rr * Rr * c.kt);
+  }
   e.elastic_J = e.elastic_normal_J + e.elastic_tangential_J + e.elastic_rolling_J;
   return e;
+}
+
+namespace {
+
+bool in_region(const Simulation& sim, const Region& reg, const Vec3& x) {
+  Vec3 u = reg.fractional ? Vec3(sim.cell.H_inv() * x) : x;
+  if (reg.fractional)
+    for (int a = 0; a < 3; ++a)
+      if (sim.cell.periodic()[a]) u[a] -= std::floor(u[a]);  // positions drift out of [0, 1) between rebuilds
+  for (int a = 0; a < 3; ++a)
+    if (u[a] < reg.lo[a] || u[a] >= reg.hi[a]) return false;
+  return true;
+}
+
+}  // namespace
+
+RegionStress region_stress(const Simulation& sim, const Region& reg) {
+  for (int a = 0; a < 3; ++a)
+    require(reg.lo[a] < reg.hi[a] && std::isfinite(reg.lo[a]) && std::isfinite(reg.hi[a]), "region.hi",
+            reg.hi[a], "(lo, inf) and finite, on each axis");
+  const auto& P = sim.P;
+  const Mat3& H = sim.cell.H();
+  std::vector<char> inside(P.size());
+  RegionStress out;
+  for (size_t p = 0; p < P.size(); ++p) {
+    inside[p] = in_region(sim, reg, P.x[p]);
+    out.n_particles += inside[p];
+  }
+  const Vec3 ext = reg.hi - reg.lo;
+  out.volume_m3 = ext.prod() * (reg.fractional ? sim.cell.volume_m3() : 1.0);
+  Mat3 sum = Mat3::Zero();
+  const auto& pr = sim.pairs;
+  for (size_t p = 0; p < pr.size(); ++p) {
+    const ContactHistory& h = pr.history[p];
+    if (!h.active) continue;
+    const int i = pr.i[p], j = pr.j[p];
+    if (!inside[i] && !inside[j]) continue;
+    const Vec3 l = P.x[j] + H * pr.image[p].cast<double>() - P.x[i];
+    const double dist = l.norm();
+    const double s = P.radius_m[i] + P.radius_m[j] - dist;
+    const Vec3 n = l / dist;
+    // Particle i's arm to the contact point is (r_i - s/2) n; particle j's is -(r_j - s/2) n
+    // and it feels -f: the two shares add up to f (x) l.
+    if (inside[i]) sum -= pr.force_on_i[p] * ((P.radius_m[i] - 0.5 * s) * n).transpose();
+    if (inside[j]) sum -= pr.force_on_i[p] * ((P.radius_m[j] - 0.5 * s) * n).transpose();
+  }
+  const auto& wc = sim.wall_contacts;
+  for (size_t q = 0; q < wc.size(); ++q) {
+    const int p = wc.particle[q];
+    if (!wc.history[q].active || !inside[p]) continue;
+    ContactGeometry g;  // its branch: the centre to the contact point
+    wall_contact_geometry(sim.walls[wc.wall[q]], sim.cell, P.x[p], P.v[p], P.w[p], P.radius_m[p], sim.dt_prev_s, g);
+    sum -= wc.force_on_particle[q] * g.branch_m.transpose();
+  }
+  out.stress_Pa = sum / out.volume_m3;
+  return out;
+}
+
+Mat3 boundary_stress(const Simulation& sim) {
+  const auto& per = sim.cell.periodic();
+  if (per[0] || per[1] || per[2])
+    throw InputError("boundary_stress: needs a closed box of walls (no periodic axis); use stress_Pa or region_stress");
+  Mat3 sum = Mat3::Zero();
+  const auto& wc = sim.wall_contacts;
+  const auto& P = sim.P;
+  for (size_t q = 0; q < wc.size(); ++q) {
+    if (!wc.history[q].active) continue;
+    const int p = wc.particle[q];
+    ContactGeometry g;
+    wall_contact_geometry(sim.walls[wc.wall[q]], sim.cell, P.x[p], P.v[p], P.w[p], P.radius_m[p], sim.dt_prev_s, g);
+    sum -= wc.force_on_particle[q] * (P.x[p] + g.branch_m).transpose();
+  }
+  const Mat3 s = sum / sim.volume_m3();
+  return 0.5 * (s + s.transpose());
+}
+
+std::vector<WallStress> wall_stresses(const Simulation& sim) {
+  std::vector<WallStress> out;
+  for (const auto& w : sim.walls) {
+    const double A = w.area_m2;
+    out.push_back({A > 0 ? w.normal_force_N / A : std::nan(""), A, w.force_on_wall_N});
+  }
+  return out;
 }
 
 }  // namespace ee

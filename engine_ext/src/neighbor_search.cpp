@@ -25,8 +25,7 @@ void wrap_positions(const PeriodicCell& cell, std::vector<Vec3>& x) {
   }
 }
 
-void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, const Material& mat, double eta,
-                           PairList& pairs) {
+void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, PairList& pairs) {
   const long n = static_cast<long>(P.size());
   const auto& per = cell.periodic();
   // Bins in fractional coordinates: a bin's perpendicular width is >= cutoff, so every
@@ -112,18 +111,13 @@ void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, const M
   PairList next;
   size_t total = 0;
   for (const auto& f : found) total += f.size();
-  next.i.reserve(total); next.j.reserve(total); next.image.reserve(total);
-  next.kn.reserve(total); next.cn.reserve(total); next.history.reserve(total);
+  next.i.reserve(total); next.j.reserve(total); next.image.reserve(total); next.history.reserve(total);
   size_t old = 0;
   for (long ip = 0; ip < n; ++ip)
     for (const auto& [jp, img] : found[ip]) {
       next.i.push_back(static_cast<int>(ip));
       next.j.push_back(jp);
       next.image.push_back(img);
-      const double di = 2 * P.radius_m[ip], dj = 2 * P.radius_m[jp];
-      const double kn = series_stiffness(body_stiffness(mat.young_Pa, di), body_stiffness(mat.young_Pa, dj));
-      next.kn.push_back(kn);
-      next.cn.push_back(dashpot_coefficient(eta, effective_mass(P.mass_kg[ip], P.mass_kg[jp]), kn));
       while (old < pairs.size() && (pairs.i[old] < ip || (pairs.i[old] == ip && pairs.j[old] < jp))) ++old;
       if (old < pairs.size() && pairs.i[old] == ip && pairs.j[old] == jp && pairs.history[old].active)
         next.history.push_back(pairs.history[old]);
@@ -144,7 +138,8 @@ void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, const M
   build_gather_lists(next, n);
   pairs = std::move(next);
   x_at_build = P.x;
-  H_at_build_inv = cell.H_inv();
+  H_at_build_inv = cell.affine_frame_inv();
+  cell_H_at_build = cell.H();
   ++rebuilds;
 }
 
@@ -161,10 +156,10 @@ void build_gather_lists(PairList& pairs, size_t n) {
   }
 }
 
-bool NeighborSearch::needs_rebuild(const PeriodicCell& cell, double max_fluct_disp_m) const {
-  const Mat3 F = cell.H() * H_at_build_inv;  // affine deformation since the build
+bool NeighborSearch::needs_rebuild(const PeriodicCell& cell, double max_fluct_disp_m, double max_wall_drift_m) const {
+  const Mat3 F = cell.affine_frame() * H_at_build_inv;  // affine deformation since the build
   const double affine_m = (F - Mat3::Identity()).norm() * cutoff_m;
-  return 2.0 * max_fluct_disp_m + affine_m >= skin_m;
+  return 2.0 * max_fluct_disp_m + affine_m >= skin_m || max_fluct_disp_m + max_wall_drift_m >= skin_m;
 }
 
 }  // namespace ee

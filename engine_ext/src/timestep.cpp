@@ -11,7 +11,7 @@
 namespace ee {
 
 TimestepRecord critical_timestep(const std::vector<double>& radii_m, const Material& mat,
-                                 const std::vector<PlaneWall>& walls, double N) {
+                                 const std::vector<double>& wall_young_Pa, double N) {
   require(std::isfinite(N) && N > 4, "steps_per_cycle_N", N, "(4, inf) (the thesis requires N > 4; it used 15)");
   require(!radii_m.empty(), "radii_m", 0, "at least one particle");
   const auto [rmin_it, rmax_it] = std::minmax_element(radii_m.begin(), radii_m.end());
@@ -25,8 +25,8 @@ TimestepRecord critical_timestep(const std::vector<double>& radii_m, const Mater
   rec.steps_per_cycle_N = N;
   rec.min_mass_over_stiffness_s2 = std::min(pair_ratio(rmin, rmin), pair_ratio(rmin, rmax));
   rec.critical_contact = "particle-particle";
-  for (const auto& w : walls) {
-    const double kn = series_stiffness(body_stiffness(mat.young_Pa, 2 * rmin), body_stiffness(w.young_Pa, 2 * rmin));
+  for (const double young : wall_young_Pa) {
+    const double kn = series_stiffness(body_stiffness(mat.young_Pa, 2 * rmin), body_stiffness(young, 2 * rmin));
     const double ratio = mass(rmin) / kn;
     if (ratio < rec.min_mass_over_stiffness_s2) {
       rec.min_mass_over_stiffness_s2 = ratio;

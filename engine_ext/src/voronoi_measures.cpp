@@ -37,9 +37,22 @@ std::vector<double> centroid_distances(const Simulation& sim) {
         }
       } while (loop.inc());
   } else {
+    // Periodic in x and y, bounded in z by horizontal plane walls or by the cell's z faces.
+    if (!sim.cell.periodic()[0] || !sim.cell.periodic()[1] || H(0, 1) != 0 || H(1, 0) != 0)
+      throw InputError("centroid_distances: needs a cell periodic along all axes, or along x and y (axis-aligned) with "
+                       "walls bounding z");
     double zmin = 1e300, zmax = -1e300;
-    for (const auto& w : sim.walls) { zmin = std::min(zmin, w.wall.position_m); zmax = std::max(zmax, w.wall.position_m); }
-    if (sim.walls.size() < 2) throw InputError("centroid_distances: a z-bounded cell needs a bottom and a top wall");
+    int bounds = 0;
+    for (const auto& w : sim.walls) {
+      double z;
+      if (w.wall.shape == WallShape::plane && std::abs(std::abs(w.wall.normal[2]) - 1.0) < 1e-12) z = w.wall.point_m[2];
+      else if (w.wall.shape == WallShape::cell_face && w.wall.axis == 2) z = w.wall.side == 0 ? 0.0 : H(2, 2);
+      else continue;
+      zmin = std::min(zmin, z);
+      zmax = std::max(zmax, z);
+      ++bounds;
+    }
+    if (bounds < 2) throw InputError("centroid_distances: a z-bounded cell needs a bottom and a top wall");
     voro::container_poly con(0.0, H(0, 0), 0.0, H(1, 1), zmin, zmax, blocks, blocks, blocks, true, true, false, 8);
     for (size_t p = 0; p < n; ++p) con.put(static_cast<int>(p), P.x[p][0], P.x[p][1], P.x[p][2], P.radius_m[p]);
     voro::c_loop_all loop(con);

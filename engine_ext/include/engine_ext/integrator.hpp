@@ -13,7 +13,7 @@ struct IntegrationSums {
   double damping_work_J = 0.0;      // removed by local damping (numerical)
 };
 
-// v' += dt F/m (+ gravity), w += dt T/I, x = E x + dt v'. The fluctuating velocity v' is
+// v' += dt F/m (+ gravity), w += dt T/I, x = E_p x + dt v' (E_p: the cell's particle map). The fluctuating velocity v' is
 // advanced by the contact forces alone: the affine field L x is imposed by the cell
 // (the usual quasi-static DEM choice, also YADE's), so the kinetic energy in the energy
 // balance is that of the fluctuations.

@@ -22,12 +22,42 @@ struct ContactStats {
 };
 ContactStats contact_stats(const Simulation& sim);
 
-// Mean |net force| over particles divided by the mean contact force (YADE's definition).
+// Mean |net force| (contacts and gravity) over particles divided by the mean contact force
+// (YADE's definition).
 double unbalanced_force_ratio(const Simulation& sim);
 
 // d sigma_aa / d eps_aa (Pa) of an affine deformation of the contact network:
 // (1/V) sum_c k_n l_a^2 n_a^2. An upper bound of the true stiffness (no relaxation).
 Vec3 affine_stiffness(const Simulation& sim);
+
+// Love-Weber stress (compression-positive, Pa) of the particles whose centres lie in a region:
+// -(1/V_region) sum over those particles of sum over their contacts (pairs and walls) of
+// f (x) (x_contact - x_centre). The region is a box [lo, hi] in fractional coordinates of the
+// cell (it deforms with the cell; a layer is lo = (0, 0, a), hi = (1, 1, b)) or, with
+// fractional = false, in Cartesian coordinates (m).
+struct Region {
+  Vec3 lo = Vec3::Zero(), hi = Vec3::Ones();
+  bool fractional = true;
+};
+struct RegionStress {
+  Mat3 stress_Pa = Mat3::Zero();
+  double volume_m3 = 0.0;
+  long n_particles = 0;
+};
+RegionStress region_stress(const Simulation& sim, const Region& region);
+
+// Stress from the walls of a closed box (every non-periodic axis bounded by two cell faces, no
+// periodic axis): -(1/V) sum over wall contacts of f (x) x_contact, symmetrised; the average
+// stress of the body the walls enclose. Throws InputError on another scene.
+Mat3 boundary_stress(const Simulation& sim);
+
+// Per wall: compression-positive normal stress F_n / A (NaN without an area) and the force on it.
+struct WallStress {
+  double normal_stress_Pa;
+  double area_m2;
+  Vec3 force_on_wall_N;
+};
+std::vector<WallStress> wall_stresses(const Simulation& sim);
 
 struct EnergyState {
   double kinetic_J = 0.0;          // of the fluctuating motion, translation + rotation

@@ -16,7 +16,7 @@ struct PairList {
   // Identity and image: the pair is i and the image of j shifted by H * image.
   std::vector<int> i, j;
   std::vector<Image> image;
-  // Per-pair constants, set at build: k_n (N/m) and c_n (N s/m).
+  // Per-pair constants cached from mix_pair (force_loop.hpp: mix_pairs): k_n (N/m), c_n (N s/m).
   std::vector<double> kn, cn;
   std::vector<ContactHistory> history;
   // Per-step results of the force kernel (force on i; torques on i and on j).
@@ -33,15 +33,18 @@ struct NeighborSearch {
   double skin_m = 0.0;
   double cutoff_m = 0.0;              // 2 r_max + skin
   std::vector<Vec3> x_at_build;
-  Mat3 H_at_build_inv = Mat3::Identity();
+  Mat3 H_at_build_inv = Mat3::Identity();  // inverse of the cell's affine frame at the build
+  Mat3 cell_H_at_build = Mat3::Identity(); // the cell at the build (cell-face walls)
   long rebuilds = 0;
 
-  // Builds the pair list for positions x (already wrapped into the cell), carrying the
-  // history of pairs that survive from `old`.
-  void build(const PeriodicCell& cell, const Particles& P, const Material& mat, double eta, PairList& pairs);
+  // Builds the pair list (identity, image, surviving history; no constants: mix_pairs sets
+  // them) for positions x already wrapped into the cell.
+  void build(const PeriodicCell& cell, const Particles& P, PairList& pairs);
 
-  // True if some pair may have come within the contact distance since the last build.
-  bool needs_rebuild(const PeriodicCell& cell, double max_fluct_disp_m) const;
+  // True if some pair, or some particle and wall, may have come within contact distance since
+  // the last build: particles moved at most max_fluct_disp_m off the affine field, walls at
+  // most max_wall_drift_m.
+  bool needs_rebuild(const PeriodicCell& cell, double max_fluct_disp_m, double max_wall_drift_m) const;
 
   size_t bytes() const { return x_at_build.capacity() * sizeof(Vec3); }
 };

@@ -1,4 +1,4 @@
-// Scene data in structure-of-arrays form: particles, material, walls and options.
+// Scene data in structure-of-arrays form: particles, material and options (walls: walls.hpp).
 #pragma once
 #include <vector>
 
@@ -21,24 +21,13 @@ struct Material {
   double damping_ratio() const;
 };
 
-// A plane wall normal to z. Particles stay on the side the normal points to.
-struct PlaneWall {
-  double position_m = 0.0;
-  int normal_sign = +1;           // +1: bottom wall (normal +z); -1: top wall
-  Vec3 velocity_m_per_s = Vec3::Zero();
-  double young_Pa = 1e9;          // k_n,b = E_b * d (Eq. 3.9)
-  bool no_slip = false;           // particles neither slide nor roll on it
-  double mu = 0.0;                // wall friction when not no_slip (0 = frictionless)
-  double mu_rolling = 0.0;
-};
-
 // Scene parts are opt-in; the kernels are compiled per combination so that an unused
 // part costs nothing.
 struct Options {
   bool rolling = true;            // rolling resistance slot
   bool twisting = true;           // keep the twisting (along-n) part of omega_rel
   bool energy = false;            // per-step energy bookkeeping
-  Vec3 gravity_m_per_s2 = Vec3::Zero();
+  Vec3 gravity_m_per_s2 = Vec3::Zero();  // only scenes that pour use it; part of the exact state
   double local_damping = 0.0;     // Cundall non-viscous damping (preparation only)
   double skin_fraction = 0.15;    // Verlet skin, in units of the largest diameter
   double max_overlap_ratio = 0.2; // s_n/d above this stops the run as unstable

@@ -1,5 +1,6 @@
 // The stepper: owns the scene and runs the step sequence
-//   neighbours (if needed) -> pair forces -> gather -> walls -> controller -> integrate -> cell.
+//   neighbours (if needed) -> pair forces -> gather -> wall forces -> controllers -> integrate
+//   -> cell and walls.
 #pragma once
 #include <array>
 #include <vector>
@@ -11,6 +12,7 @@
 #include "neighbor_search.hpp"
 #include "scene.hpp"
 #include "timestep.hpp"
+#include "walls.hpp"
 
 namespace ee {
 
@@ -29,7 +31,7 @@ class Simulation {
  public:
   Simulation(const std::vector<Vec3>& positions_m, const std::vector<double>& radii_m, const Mat3& cell_H_m,
              std::array<bool, 3> periodic, const Material& material, const Options& options,
-             const std::vector<PlaneWall>& walls, double steps_per_cycle_N, double dt_s /* <=0: Eq. 3.23 */);
+             const std::vector<Wall>& walls, double steps_per_cycle_N, double dt_s /* <=0: Eq. 3.23 */);
 
   void step();
   RunResult run(long n_steps);
@@ -40,6 +42,7 @@ class Simulation {
   PairList pairs;
   NeighborSearch neighbors;
   std::vector<WallState> walls;
+  WallContactList wall_contacts;
   Material material;
   Options options;
   double damping_ratio = 0.0;
@@ -53,18 +56,29 @@ class Simulation {
   Mat3 stress_Pa = Mat3::Zero();  // compression-positive, at the last force computation
   EnergyTotals energy;
   StrainWorkAccumulator accumulator;
-  long unbalanced_every = 50;     // the servo reads the unbalanced force this often
+  long unbalanced_every = 50;     // servos read the unbalanced force this often
   StopReason last_stop = StopReason::none;
 
-  double volume_m3() const;       // cell volume, or the wall-bounded volume
+  // The volume the Love-Weber stress is taken over: the cell, or between two opposed plane
+  // walls across the one non-periodic axis of a cell periodic along the other two.
+  double volume_m3() const;
   void set_velocity_gradient(const Mat3& L);
   void set_timestep(double dt_s);
   void set_material(const Material& m);  // e.g. change mu_r after compaction; pairs re-mixed
+  void set_gravity(const Vec3& g_m_per_s2);
+  // Wall k: its contact law (friction, flags, E) and its controller.
+  void set_wall_law(size_t k, double young_Pa, double mu, double mu_rolling, bool no_slip, bool no_roll);
+  void set_wall_control(size_t k, WallControl control);
   void rebuild_neighbors();
   size_t bytes() const;
 
+  // Checks walls against the cell and each other, and (check_positions) that none cuts through a
+  // particle; throws InputError naming the wall and the allowed range.
+  void validate_walls(const std::vector<WallState>& ws, bool check_positions) const;
+  double max_radius_m() const;
+
  private:
-  void validate_walls() const;
+  WallState& wall_at(size_t k);
 };
 
 }  // namespace ee

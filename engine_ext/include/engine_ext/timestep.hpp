@@ -16,10 +16,10 @@ struct TimestepRecord {
 
 // m*/k_n over the pairs that can occur: for one material, m*/k_n of a pair of diameters
 // d1 <= d2 is smallest at d2 = d1 or d2 -> inf (it is d1^2-like at both ends and larger in
-// between), so the smallest and largest particles, and each wall with the smallest particle,
-// cover every case.
+// between), so the smallest and largest particles, and each wall (given by its E) with the
+// smallest particle, cover every case.
 TimestepRecord critical_timestep(const std::vector<double>& radii_m, const Material& mat,
-                                 const std::vector<PlaneWall>& walls, double steps_per_cycle_N);
+                                 const std::vector<double>& wall_young_Pa, double steps_per_cycle_N);
 
 // Stability of the explicit dashpot. For a contact oscillator with a = omega dt and damping
 // ratio eta, the leapfrog with the extrapolated overlap rate has the characteristic polynomial

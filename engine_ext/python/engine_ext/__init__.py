@@ -1,4 +1,4 @@
-"""engine_ext: the thesis contact law on periodic cells, in C++ (Eigen, OpenMP, Voro++).
+"""engine_ext: the thesis contact law on periodic cells and between walls, in C++ (Eigen, OpenMP, Voro++).
 
 Runs from plain /usr/bin/python3 and inside YADE's interpreter. The C++ core does the
 physics (contact law, cell kinematics, neighbour search, integration, controllers,
@@ -6,7 +6,7 @@ measures); this package only builds objects from keywords and bridges to YADE
 (engine_ext.yade_bridge). Outputs are SI and compression-positive.
 """
 from ._core import (  # noqa: F401
-    InputError, InstabilityError, Material, Options, PlaneWall, Simulation, StrainComponent,
+    InputError, InstabilityError, Material, Options, Simulation, StrainComponent, Wall, WallShape,
     StrainPath, StressServo, carry_into_frame, damping_ratio_from_restitution,
     equivalent_strain_increment, matrix_exponential, min_stable_steps_per_cycle, restitution_from_damping_ratio,
     rolling_moment, tangential_force,
@@ -45,12 +45,59 @@ def options(**kwargs) -> Options:
     return _fill(Options(), _OPTION_KEYS, kwargs, "options")
 
 
-def wall(position_m, normal_sign, young_Pa=1e9, velocity_m_per_s=(0.0, 0.0, 0.0), no_slip=False,
-         mu=0.0, mu_rolling=0.0) -> PlaneWall:
-    w = PlaneWall()
-    w.position_m, w.normal_sign, w.young_Pa = float(position_m), int(normal_sign), float(young_Pa)
-    w.velocity_m_per_s, w.no_slip, w.mu, w.mu_rolling = list(velocity_m_per_s), bool(no_slip), mu, mu_rolling
+def _wall_law(w, young_Pa, mu, mu_rolling, no_slip, no_roll, area_m2):
+    w.young_Pa, w.mu, w.mu_rolling = float(young_Pa), float(mu), float(mu_rolling)
+    w.no_slip, w.no_roll, w.area_m2 = bool(no_slip), bool(no_roll), float(area_m2)
+    w.validate()
     return w
+
+
+def plane_wall(point_m, normal, young_Pa=1e9, mu=0.0, mu_rolling=0.0, no_slip=False, no_roll=False,
+               velocity_m_per_s=(0.0, 0.0, 0.0), area_m2=-1.0) -> Wall:
+    """A plane through point_m; `normal` (made unit) points into the particle side. area_m2 <= 0:
+    the area of its section of a cell periodic along two axes (for its stress)."""
+    import numpy as np
+    n = np.asarray(normal, float)
+    w = Wall()
+    w.shape, w.point_m, w.normal = WallShape.plane, list(map(float, point_m)), list(n / np.linalg.norm(n))
+    w.velocity_m_per_s = list(map(float, velocity_m_per_s))
+    return _wall_law(w, young_Pa, mu, mu_rolling, no_slip, no_roll, area_m2)
+
+
+def wall(position_m, normal_sign, young_Pa=1e9, velocity_m_per_s=(0.0, 0.0, 0.0), no_slip=False,
+         mu=0.0, mu_rolling=0.0) -> Wall:
+    """A horizontal plane wall at z = position_m: normal_sign +1 is a bottom wall (normal +z), -1 a
+    top wall. no_slip: particles neither slide nor roll on it."""
+    if int(normal_sign) not in (1, -1):
+        raise ValueError(f"normal_sign = {normal_sign!r} is out of range: +1 (bottom) or -1 (top)")
+    return plane_wall((0.0, 0.0, float(position_m)), (0.0, 0.0, float(normal_sign)), young_Pa=young_Pa, mu=mu,
+                      mu_rolling=mu_rolling, no_slip=no_slip, no_roll=no_slip, velocity_m_per_s=velocity_m_per_s)
+
+
+def cell_face_wall(axis, side, young_Pa=1e9, mu=0.0, mu_rolling=0.0, no_slip=False, no_roll=False) -> Wall:
+    """The face s_axis = side (0 or 1) of the cell, along a non-periodic axis: it moves and turns with
+    the cell (strain paths, servos, velocity gradients deform the box; the particles follow the walls)."""
+    w = Wall()
+    w.shape, w.axis, w.side = WallShape.cell_face, int(axis), int(side)
+    return _wall_law(w, young_Pa, mu, mu_rolling, no_slip, no_roll, -1.0)
+
+
+def box_walls(young_Pa=1e9, mu=0.0, mu_rolling=0.0, axes=(0, 1, 2)) -> list:
+    """The six faces of a non-periodic cell as walls (frictionless by default): the thesis's box."""
+    return [cell_face_wall(a, s, young_Pa=young_Pa, mu=mu, mu_rolling=mu_rolling) for a in axes for s in (0, 1)]
+
+
+def cylinder_wall(base_point_m, axis, radius_m, length_m=float("inf"), young_Pa=1e9, mu=0.0, mu_rolling=0.0,
+                  no_slip=False, no_roll=False, velocity_m_per_s=(0.0, 0.0, 0.0)) -> Wall:
+    """The inner surface of a cylinder: base_point_m is the centre of its lower rim, `axis` points
+    from it to the upper rim; particles inside it and within its length touch it."""
+    import numpy as np
+    a = np.asarray(axis, float)
+    w = Wall()
+    w.shape, w.point_m, w.normal = WallShape.cylinder, list(map(float, base_point_m)), list(a / np.linalg.norm(a))
+    w.radius_m, w.length_m = float(radius_m), float(length_m)
+    w.velocity_m_per_s = list(map(float, velocity_m_per_s))
+    return _wall_law(w, young_Pa, mu, mu_rolling, no_slip, no_roll, -1.0)
 
 
 def simulation(positions_m, radii_m, cell_H_m, material=None, options=None, walls=(),

@@ -1,0 +1,119 @@
+// Rigid walls (the Ig2 step for particle-wall contacts, in YADE's terms): their shapes, their
+// controllers, their contact list and the geometry each contact hands to the kernel.
+//   plane      any unit normal, pointing into the particle side; moves rigidly.
+//   cell_face  the face s_axis = side of the cell H along a non-periodic axis; it moves and
+//              turns with the cell, so six of them make a box that deforms with F(t).
+//   cylinder   the inner surface of a finite cylinder (axis, radius, length); moves rigidly.
+#pragma once
+#include <limits>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "cell_kinematics.hpp"
+#include "contact_kernel.hpp"
+#include "scene.hpp"
+
+namespace ee {
+
+enum class WallShape : int { plane = 0, cell_face = 1, cylinder = 2 };
+
+struct Wall {
+  WallShape shape = WallShape::plane;
+  Vec3 point_m = Vec3::Zero();   // plane: a point on it; cylinder: the centre of its lower rim
+  Vec3 normal = Vec3::UnitZ();   // plane: into the particle side; cylinder: the axis (lower -> upper rim)
+  int axis = 2, side = 0;        // cell_face: the face s_axis = side (0: normal along +grad s, 1: along -)
+  double radius_m = 0.0;         // cylinder
+  double length_m = std::numeric_limits<double>::infinity();  // cylinder, along the axis from point_m
+  double young_Pa = 1e9;         // k_n,b = E_b d (Eq. 3.9)
+  double mu = 0.0, mu_rolling = 0.0;
+  bool no_slip = false, no_roll = false;  // particles touching it neither slide / roll on it
+  Vec3 velocity_m_per_s = Vec3::Zero();   // plane, cylinder: over the coming step (set by the controller)
+  double area_m2 = -1.0;         // for the wall stress; <= 0: derived where the geometry defines it
+  void validate(const std::string& name) const;
+};
+
+// Wall controllers. A cell_face wall has none: it follows the cell's controller.
+struct WallVelocity { Vec3 velocity_m_per_s = Vec3::Zero(); };  // constant velocity (also tangential drive)
+struct WallHold {};  // stays put; two held walls keep their gap (constant volume) while another one shears
+// Displacement program along `direction` from `origin_m` at start_time_s:
+//   u(tau) = rate tau + amplitude ramp(tau) sin(2 pi f tau + phase); the position is exact (not summed).
+struct WallProgram {
+  Vec3 direction = Vec3::UnitX();
+  double rate_m_per_s = 0.0, amplitude_m = 0.0, frequency_hz = 1.0, phase_rad = 0.0, ramp_cycles = 0.0;
+  double start_time_s = -1.0;  // < 0: the time the program is set
+  Vec3 origin_m = Vec3::Zero();
+  double displacement_m(double t) const;
+};
+// Moves along its normal towards a compression-positive normal stress target (sigma_n = F_n / A),
+// at (target - sigma) A / (K dt relaxation_steps) with K the summed k_n of its contacts (an upper
+// bound of the packing's stiffness, so the servo is stable), capped at max_speed_m_per_s.
+struct WallServo {
+  double target_Pa = 1e5, max_speed_m_per_s = 0.01, relaxation_steps = 2000.0;
+  double stress_tolerance = 1e-3, unbalanced_tolerance = 0.01;
+  long hold_steps = 200, steps_inside = 0;  // converged after hold_steps steps inside both tolerances
+  void validate() const;
+};
+using WallControl = std::variant<WallVelocity, WallHold, WallProgram, WallServo>;
+
+struct WallState {
+  Wall wall;                        // geometry now and velocity of the coming step
+  WallControl control = WallVelocity{};
+  Vec3 point_prev_m = Vec3::Zero(); // point_m one step ago (plane, cylinder)
+  Vec3 point_at_build_m = Vec3::Zero();
+  // Sums over its contacts at the last force evaluation.
+  Vec3 force_on_wall_N = Vec3::Zero();
+  double normal_force_N = 0.0;      // sum of the normal components pushing on the wall (>= 0)
+  double stiffness_N_per_m = 0.0;   // sum of k_n over touching contacts
+  double area_m2 = -1.0;            // the area used for its stress (derived or given; <= 0: none)
+};
+
+// Typed identity of a contact, for messages and measures.
+struct ContactRef {
+  enum class Kind { none, pair, wall } kind = Kind::none;
+  long index = -1;  // into the pair list or the wall-contact list
+};
+
+// Particle-wall candidates within reach at the last rebuild, sorted by (wall, particle). The
+// history is carried across rebuilds by that identity.
+struct WallContactList {
+  std::vector<int> wall, particle;
+  std::vector<ContactHistory> history;
+  std::vector<Vec3> force_on_particle;  // at the last evaluation (the energy bookkeeping uses it)
+  size_t size() const { return wall.size(); }
+};
+
+// The plane of a cell face now (from H) and one step ago (from E^-1 H): unit normal into the
+// cell and a point on it.
+struct FacePlane { Vec3 normal, point_m; };
+FacePlane cell_face_plane(const Mat3& H, const Mat3& H_inv, int axis, int side);
+
+// Geometry of particle (x, v fluctuating, spin, radius r) against one wall, over the last
+// step. Returns false (g filled as far as known) when it is not touching.
+bool wall_contact_geometry(const WallState& w, const PeriodicCell& cell, const Vec3& x, const Vec3& v,
+                           const Vec3& spin, double r, double dt, ContactGeometry& g);
+
+// Overlap of a particle with a wall now (<= 0: apart or out of the wall's reach).
+double wall_overlap_m(const Wall& w, const PeriodicCell& cell, const Vec3& x, double r);
+
+// Candidates within r + skin of each wall (cylinders: radially, whatever the height), history
+// carried from `old`.
+void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell& cell, const std::vector<Vec3>& x,
+                         const std::vector<double>& radii, double skin_m, WallContactList& list);
+
+// Upper bound of how far any point of wall w has moved towards or away from particles since the
+// last rebuild (cell faces: from the cell columns then and now).
+double wall_drift_since_build_m(const WallState& w, const Mat3& H, const Mat3& H_at_build);
+
+// The area a wall's stress is taken over: given, else a cell face's parallelogram, or a plane's
+// section of a cell periodic along two axes; <= 0 if neither.
+double wall_area_m2(const Wall& w, const PeriodicCell& cell);
+
+// Controller step: sets the wall's velocity for the coming step (servo from its measured
+// stress). Returns true when a servo has converged. unbalanced < 0: not measured this step.
+bool wall_control_step(WallState& w, double time_s, double dt_s, double unbalanced);
+
+// Moves a plane or cylinder wall over the step just integrated.
+void advance_wall(WallState& w, double time_s, double dt_s);
+
+}  // namespace ee

@@ -1,0 +1,232 @@
+#include "engine_ext/walls.hpp"
+
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+
+namespace ee {
+
+void Wall::validate(const std::string& name) const {
+  require(shape == WallShape::plane || shape == WallShape::cell_face || shape == WallShape::cylinder,
+          name + ".shape", static_cast<int>(shape), "0 (plane), 1 (cell_face) or 2 (cylinder)");
+  require(point_m.allFinite(), name + ".point_m", 0, "finite");
+  require(velocity_m_per_s.allFinite(), name + ".velocity_m_per_s", 0, "finite");
+  require(std::isfinite(young_Pa) && young_Pa > 0, name + ".young_Pa", young_Pa, "(0, inf)");
+  require(std::isfinite(mu) && mu >= 0, name + ".mu", mu, "[0, inf)");
+  require(std::isfinite(mu_rolling) && mu_rolling >= 0, name + ".mu_rolling", mu_rolling, "[0, inf)");
+  require(!std::isnan(area_m2), name + ".area_m2", area_m2, "a number (<= 0: derived)");
+  if (shape == WallShape::cell_face) {
+    require(axis >= 0 && axis <= 2, name + ".axis", axis, "0, 1 or 2");
+    require(side == 0 || side == 1, name + ".side", side, "0 or 1");
+  } else {
+    require(normal.allFinite() && std::abs(normal.norm() - 1.0) < 1e-9, name + ".normal", normal.norm(),
+            "|normal| = 1");
+  }
+  if (shape == WallShape::cylinder) {
+    require(std::isfinite(radius_m) && radius_m > 0, name + ".radius_m", radius_m, "(0, inf)");
+    require(length_m > 0, name + ".length_m", length_m, "(0, inf]");
+  }
+}
+
+void WallServo::validate() const {
+  require(std::isfinite(target_Pa) && target_Pa > 0, "target_Pa", target_Pa,
+          "(0, inf): a compression-positive normal stress");
+  require(std::isfinite(max_speed_m_per_s) && max_speed_m_per_s > 0, "max_speed_m_per_s", max_speed_m_per_s,
+          "(0, inf)");
+  require(std::isfinite(relaxation_steps) && relaxation_steps >= 10, "relaxation_steps", relaxation_steps,
+          "[10, inf)");
+  require(stress_tolerance > 0 && stress_tolerance < 1, "stress_tolerance", stress_tolerance, "(0, 1)");
+  require(hold_steps >= 1, "hold_steps", static_cast<double>(hold_steps), "[1, inf)");
+}
+
+double WallProgram::displacement_m(double t) const {
+  const double tau = t - start_time_s;
+  const double cycles = tau * frequency_hz;
+  const double ramp = ramp_cycles > 0 ? std::clamp(cycles / ramp_cycles, 0.0, 1.0) : 1.0;
+  return rate_m_per_s * tau + amplitude_m * ramp * std::sin(2.0 * M_PI * frequency_hz * tau + phase_rad);
+}
+
+FacePlane cell_face_plane(const Mat3& H, const Mat3& H_inv, int axis, int side) {
+  // s_axis = H^-1 x: its gradient (row `axis` of H^-1) is normal to the face; side 1 passes
+  // through the end of cell vector `axis`.
+  const Vec3 grad = H_inv.row(axis).transpose();
+  const Vec3 n = grad / grad.norm();
+  if (side == 0) return {n, Vec3::Zero()};
+  return {Vec3(-n), Vec3(H.col(axis))};
+}
+
+namespace {
+
+// Signed distance of x from the wall's surface (>= 0 on the particle side), and the unit normal
+// pointing from the surface into the particle side, for the wall geometry `w` placed at
+// `point` (plane, cylinder) or given by H (cell faces). in_reach false: outside a cylinder's
+// height or radius (no contact possible).
+struct Surface {
+  double gap_m;
+  Vec3 normal;  // into the particle side
+  bool in_reach;
+};
+
+Surface surface_at(const Wall& w, const Vec3& point, const Mat3& H, const Mat3& H_inv, const Vec3& x) {
+  switch (w.shape) {
+    case WallShape::plane:
+      return {(x - point).dot(w.normal), w.normal, true};
+    case WallShape::cell_face: {
+      const FacePlane f = cell_face_plane(H, H_inv, w.axis, w.side);
+      return {(x - f.point_m).dot(f.normal), f.normal, true};
+    }
+    case WallShape::cylinder: {
+      const Vec3 d = x - point;
+      const double axial = d.dot(w.normal);
+      const Vec3 radial = d - axial * w.normal;
+      const double rho = radial.norm();
+      const bool inside = axial >= 0.0 && axial <= w.length_m && rho < w.radius_m && rho > 0.0;
+      return {w.radius_m - rho, inside ? Vec3(-radial / rho) : Vec3(Vec3::Zero()), inside};
+    }
+  }
+  return {0.0, Vec3::Zero(), false};
+}
+
+}  // namespace
+
+double wall_overlap_m(const Wall& w, const PeriodicCell& cell, const Vec3& x, double r) {
+  const Surface s = surface_at(w, w.point_m, cell.H(), cell.H_inv(), x);
+  return s.in_reach ? r - s.gap_m : 0.0;
+}
+
+bool wall_contact_geometry(const WallState& ws, const PeriodicCell& cell, const Vec3& x, const Vec3& v,
+                           const Vec3& spin, double r, double dt, ContactGeometry& g) {
+  const Wall& w = ws.wall;
+  const Mat3& Einv = cell.particle_map_inv();
+  const bool affine = !Einv.isIdentity(0.0);
+  const Vec3 x_old = affine ? Vec3(Einv * (x - dt * v)) : Vec3(x - dt * v);
+  const Surface now = surface_at(w, w.point_m, cell.H(), cell.H_inv(), x);
+  // The surface one step ago: the previous point, or the cell before the last step map.
+  Surface before;
+  if (w.shape == WallShape::cell_face) {
+    const Mat3 H_old = cell.step_map_inv() * cell.H();
+    before = surface_at(w, w.point_m, H_old, cell.H_inv() * cell.step_map(), x_old);
+  } else {
+    before = surface_at(w, ws.point_prev_m, cell.H(), cell.H_inv(), x_old);
+  }
+  g.overlap_m = r - now.gap_m;
+  g.overlap_prev_m = r - before.gap_m;
+  g.n = -now.normal;  // from the particle towards the wall
+  g.n_old = before.in_reach ? Vec3(-before.normal) : g.n;
+  g.lever1_m = r - 0.5 * std::max(g.overlap_m, 0.0);
+  g.lever2_m = 0.0;  // the wall takes no torque
+  g.rolling_radius_m = rolling_radius(g.lever1_m, std::numeric_limits<double>::infinity());
+  g.branch_m = g.lever1_m * g.n;
+  // Displacement of the wall's surface at the contact point over the step.
+  const Vec3 xc = x + g.branch_m;
+  const Vec3 wall_disp = w.shape == WallShape::cell_face ? Vec3(xc - cell.step_map_inv() * xc)
+                                                         : Vec3(w.point_m - ws.point_prev_m);
+  g.dl_m = wall_disp - (x - x_old);
+  g.imposed_dl_m = wall_disp - ((x - dt * v) - x_old);  // the wall's motion less the particle's affine drag
+  g.lever_spin = g.lever1_m * spin;
+  g.spin_sum = spin;
+  g.spin_rel = spin;
+  return now.in_reach && g.overlap_m > 0.0;
+}
+
+void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell& cell, const std::vector<Vec3>& x,
+                         const std::vector<double>& radii, double skin_m, WallContactList& list) {
+  WallContactList next;
+  size_t old = 0;
+  for (size_t k = 0; k < walls.size(); ++k) {
+    const Wall& w = walls[k].wall;
+    for (size_t p = 0; p < x.size(); ++p) {
+      const double r = radii[p];
+      bool candidate;
+      if (w.shape == WallShape::cylinder) {  // radially within reach, at any height (it moves along its axis)
+        const Vec3 d = x[p] - w.point_m;
+        const double rho = (d - d.dot(w.normal) * w.normal).norm();
+        candidate = rho > w.radius_m - r - skin_m && rho < w.radius_m;
+      } else {
+        candidate = surface_at(w, w.point_m, cell.H(), cell.H_inv(), x[p]).gap_m < r + skin_m;
+      }
+      if (!candidate) continue;
+      next.wall.push_back(static_cast<int>(k));
+      next.particle.push_back(static_cast<int>(p));
+      while (old < list.size() && (list.wall[old] < static_cast<int>(k) ||
+                                   (list.wall[old] == static_cast<int>(k) && list.particle[old] < static_cast<int>(p))))
+        ++old;
+      const bool same = old < list.size() && list.wall[old] == static_cast<int>(k) &&
+                        list.particle[old] == static_cast<int>(p);
+      next.history.push_back(same ? list.history[old] : ContactHistory());
+      next.force_on_particle.push_back(same ? list.force_on_particle[old] : Vec3(Vec3::Zero()));
+    }
+  }
+  list = std::move(next);
+}
+
+double wall_drift_since_build_m(const WallState& ws, const Mat3& H, const Mat3& H_at_build) {
+  const Wall& w = ws.wall;
+  const Vec3 d = w.point_m - ws.point_at_build_m;
+  switch (w.shape) {
+    case WallShape::plane:
+      return std::abs(d.dot(w.normal));
+    case WallShape::cylinder:
+      return (d - d.dot(w.normal) * w.normal).norm();
+    case WallShape::cell_face: {
+      // A face point H s (s in [0,1]^3) moved by (H - H_b) s: at most the sum of the column moves.
+      double bound = 0.0;
+      for (int c = 0; c < 3; ++c) bound += (H.col(c) - H_at_build.col(c)).norm();
+      return bound;
+    }
+  }
+  return 0.0;
+}
+
+double wall_area_m2(const Wall& w, const PeriodicCell& cell) {
+  if (w.area_m2 > 0) return w.area_m2;
+  const Mat3& H = cell.H();
+  if (w.shape == WallShape::cell_face)
+    return H.col((w.axis + 1) % 3).cross(H.col((w.axis + 2) % 3)).norm();
+  if (w.shape == WallShape::plane) {
+    int per[3], n = 0;
+    for (int a = 0; a < 3; ++a) if (cell.periodic()[a]) per[n++] = a;
+    if (n != 2) return -1.0;
+    const Vec3 c = H.col(per[0]).cross(H.col(per[1]));
+    const double cosine = std::abs(c.normalized().dot(w.normal));
+    return cosine > 1e-12 ? c.norm() / cosine : -1.0;
+  }
+  return -1.0;
+}
+
+bool wall_control_step(WallState& ws, double time_s, double dt_s, double unbalanced) {
+  Wall& w = ws.wall;
+  if (w.shape == WallShape::cell_face) return false;
+  if (auto* c = std::get_if<WallVelocity>(&ws.control)) {
+    w.velocity_m_per_s = c->velocity_m_per_s;
+  } else if (std::holds_alternative<WallHold>(ws.control)) {
+    w.velocity_m_per_s.setZero();
+  } else if (auto* c = std::get_if<WallProgram>(&ws.control)) {
+    w.velocity_m_per_s = (c->displacement_m(time_s + dt_s) - c->displacement_m(time_s)) / dt_s * c->direction;
+  } else if (auto* c = std::get_if<WallServo>(&ws.control)) {
+    const double A = ws.area_m2;
+    const double sigma = A > 0 ? ws.normal_force_N / A : 0.0;
+    const double wanted = ws.stiffness_N_per_m > 0
+                              ? (c->target_Pa - sigma) * A / (ws.stiffness_N_per_m * dt_s * c->relaxation_steps)
+                              : (sigma < c->target_Pa ? 1.0 : -1.0) * c->max_speed_m_per_s;
+    const double speed = std::clamp(wanted, -c->max_speed_m_per_s, c->max_speed_m_per_s);
+    w.velocity_m_per_s = speed * w.normal;  // along the normal: into the particles while under target
+    const bool inside = std::abs(c->target_Pa - sigma) < c->stress_tolerance * c->target_Pa && unbalanced >= 0 &&
+                        unbalanced < c->unbalanced_tolerance;
+    c->steps_inside = inside ? c->steps_inside + 1 : (unbalanced < 0 ? c->steps_inside : 0);
+    return c->steps_inside >= c->hold_steps;
+  }
+  return false;
+}
+
+void advance_wall(WallState& ws, double time_s, double dt_s) {
+  Wall& w = ws.wall;
+  if (w.shape == WallShape::cell_face) return;
+  ws.point_prev_m = w.point_m;
+  if (const auto* c = std::get_if<WallProgram>(&ws.control))
+    w.point_m = c->origin_m + c->displacement_m(time_s + dt_s) * c->direction;  // exact, not summed
+  else
+    w.point_m += dt_s * w.velocity_m_per_s;
+}
+
+}  // namespace ee
