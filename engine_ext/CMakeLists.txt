@@ -39,7 +39,8 @@ add_custom_target(engine_ext_python ALL
 # C++ unit tests (ctest).
 find_package(GTest)
 if(GTest_FOUND)
-  add_executable(engine_ext_tests tests/test_contact_law.cpp tests/test_cell.cpp tests/test_simulation.cpp)
+  add_executable(engine_ext_tests tests/test_contact_law.cpp tests/test_cell.cpp tests/test_simulation.cpp
+                                  tests/test_walls.cpp)
   target_link_libraries(engine_ext_tests PRIVATE engine_ext_core GTest::gtest_main)
   include(GoogleTest)
   gtest_discover_tests(engine_ext_tests)

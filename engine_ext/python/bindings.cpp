@@ -382,8 +382,15 @@ PYBIND11_MODULE(_core, m) {
            py::arg("mu_rolling"), py::arg("no_slip"), py::arg("no_roll"))
       .def("wall_points_m", [](const Simulation& s) { std::vector<Vec3> p; for (auto& w : s.walls) p.push_back(w.wall.point_m); return p; })
       .def("wall_positions_m", [](const Simulation& s) {
-             std::vector<double> z; for (auto& w : s.walls) z.push_back(w.wall.point_m.dot(w.wall.normal)); return z;
-           }, "Each wall's point projected on its normal (m): a horizontal wall's height.")
+             std::vector<double> z;
+             for (auto& w : s.walls) {  // along the normal turned towards + on its main axis: a horizontal wall's height
+               int a = 0;
+               w.wall.normal.cwiseAbs().maxCoeff(&a);
+               z.push_back(w.wall.point_m.dot(w.wall.normal[a] < 0 ? Vec3(-w.wall.normal) : w.wall.normal));
+             }
+             return z;
+           }, "Each plane wall's position along its normal (m), the normal turned towards + on its main axis: "
+              "a horizontal wall's height.")
       .def("wall_forces_N", [](const Simulation& s) { std::vector<Vec3> f; for (auto& w : s.walls) f.push_back(w.force_on_wall_N); return f; })
       .def("wall_stresses", [](const Simulation& s) {
              py::list l;
