@@ -1,0 +1,96 @@
+"""Throughput of two engine_ext builds on the same specimen and load, in one run.
+
+    /usr/bin/python3 -m bench.compare_builds OLD_BUILD_PYTHON_DIR [NEW_BUILD_PYTHON_DIR]
+        [--steps N] [--repeat K] [--threads T] [--json PATH]
+
+Each build is a folder holding the engine_ext package (e.g. build/python of a checkout of an
+older commit). Both run the bench's case (the 2000-sphere K0 specimen of `python3 -m bench`,
+CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on) in fresh
+subprocesses, alternating OLD, NEW, OLD, NEW ... K times, so that the noise of a shared machine
+falls on both alike; the ratio of the medians is reported with every value. Each run also
+reports the stress after its steps, so a change of physics shows next to a change of speed.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+GAMMA0, FREQ_HZ = 0.01, 5.0
+MATERIAL = dict(young_Pa=1e9, density_kg_m3=2650.0, mu=0.5, mu_rolling=0.3, restitution=0.3)
+
+
+def worker(build, pack_path, steps, threads):
+    """Runs in a subprocess: engine_ext from `build` only."""
+    sys.path.insert(0, str(build))
+    import engine_ext as ee
+    pk = np.load(pack_path)
+    x, r, H = pk["positions_m"], pk["radii_m"], pk["cell_H_m"]
+    sim = ee.simulation(x, r, H, material=ee.material(**MATERIAL), options=ee.options(threads=threads))
+    sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
+    sim.run(200)
+    t0 = time.perf_counter()
+    sim.run(steps)
+    wall = time.perf_counter() - t0
+    return dict(pps=len(r) * steps / wall, wall_s=wall, engine=ee.__file__,
+                stress_Pa=np.asarray(sim.stress_Pa()).tolist())
+
+
+def _spawn(build, pack_path, steps, threads):
+    cmd = [sys.executable, "-m", "bench.compare_builds", "--worker", str(build), "--pack", str(pack_path),
+           "--steps", str(steps), "--threads", str(threads)]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": str(threads)}
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env, cwd=str(ROOT)).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python3 -m bench.compare_builds", description=__doc__.split("\n\n")[0])
+    ap.add_argument("old", nargs="?")
+    ap.add_argument("new", nargs="?", default=str(ROOT / "build" / "python"))
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--pack", default=None, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.worker:
+        print(json.dumps(worker(a.worker, a.pack, a.steps, a.threads)))
+        return
+    if not a.old:
+        ap.error("OLD_BUILD_PYTHON_DIR is required")
+    for b in (a.old, a.new):
+        if not (Path(b) / "engine_ext").is_dir():
+            ap.error(f"{b}: no engine_ext package there (give a build/python folder)")
+    if a.repeat < 1 or a.steps < 1:
+        ap.error("--repeat and --steps must be >= 1")
+    from bench.__main__ import specimen  # made once by the current build, cached in bench/out/
+    pack_path = specimen()
+    runs = {"old": [], "new": []}
+    for k in range(a.repeat):
+        for name, build in (("old", a.old), ("new", a.new)):
+            res = _spawn(build, pack_path, a.steps, a.threads)
+            runs[name].append(res)
+            print(f"[compare] repeat {k + 1}/{a.repeat} {name}: {res['pps'] / 1e6:.3f} M particle-steps/s", flush=True)
+    med = {n: statistics.median(q["pps"] for q in runs[n]) for n in runs}
+    s_old, s_new = (np.array(runs[n][-1]["stress_Pa"]) for n in ("old", "new"))
+    out = dict(old=a.old, new=a.new, steps=a.steps, threads=a.threads, repeat=a.repeat,
+               median_pps_old=med["old"], median_pps_new=med["new"], ratio_new_over_old=med["new"] / med["old"],
+               all_pps_old=[q["pps"] for q in runs["old"]], all_pps_new=[q["pps"] for q in runs["new"]],
+               stress_max_abs_diff_Pa=float(np.abs(s_new - s_old).max()), specimen=str(pack_path))
+    print(json.dumps(out, indent=2))
+    if a.json:
+        Path(a.json).write_text(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
