@@ -16,16 +16,14 @@ import json
 import os
 import platform
 import resource
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+import engine_ext as ee
+
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "build" / "python"))
-import engine_ext as ee  # noqa: E402
 
 OUT = ROOT / "bench" / "out"
 PARAMS = dict(diameter_m=1.8e-3, young_Pa=1e9, density_kg_m3=2650.0, mu=0.5, mu_rolling=0.3, restitution=0.3)
@@ -76,7 +74,7 @@ def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200):
 
 
 def yade_run(pack_path, steps, threads, dt_s):
-    from bench.yade_runner import run_yade_cyclic_shear
+    from studies.yade_runner import run_yade_cyclic_shear
     p = dict(young=PARAMS["young_Pa"], poisson=1.0, density=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
              mu_r=PARAMS["mu_rolling"], dt=dt_s, n_steps=steps, warmup=200, gamma0=GAMMA0, freq=FREQ_HZ,
              ramp_cycles=0)

@@ -26,4 +26,14 @@ fi
 # Generic x86-64 code (no -march=native) so the module runs on any machine of this kind.
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 cmake --build build -j2
-echo "[setup] built: $(ls build/engine_ext/*.so 2>/dev/null || true)"
+echo "[setup] built: $(ls build/python/engine_ext/_core*.so 2>/dev/null || true)"
+
+# The one place that makes the packages importable (no sys.path edits in the modules):
+# a .pth file in /usr/bin/python3's user site-packages lists this checkout's root (studies,
+# verify, bench) and build/python (engine_ext). YADE's interpreter (yade, yade-batch jobs) is
+# the same python3.11 and reads it too. It points at the checkout that ran setup last.
+ROOT="$(pwd -P)"
+SITE="$(/usr/bin/python3 -m site --user-site)"
+mkdir -p "$SITE"
+printf '%s\n%s\n' "$ROOT" "$ROOT/build/python" > "$SITE/dem_study_framework.pth"
+echo "[setup] $SITE/dem_study_framework.pth -> $ROOT"

@@ -42,16 +42,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-for _p in (str(ROOT), str(ROOT / "build" / "python")):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
+import engine_ext as ee
+from engine_ext.atomic_io import atomic_savez, atomic_write_text
 
-import engine_ext as ee  # noqa: E402
-
-from studies import specimen_io  # noqa: E402
-from studies.atomic_io import atomic_savez, atomic_write_text  # noqa: E402
-from verify import inertial, wavepaths  # noqa: E402
+from studies import REPO_ROOT as ROOT
+from studies import inertial, specimen_io, wavepaths
 
 # ======================================================================================
 # Parameters (spec/campaigns.md, campaign 1)
@@ -220,7 +215,7 @@ def unit_max_shear_rate(amp, n=7200):
 def inertial_for(amp, frequency_hz, p_Pa=C1["p0_Pa"]):
     """(peak shear strain rate 1/s, I by Eq. 3.32) at full amplitude and p'."""
     rate = 2.0 * math.pi * float(frequency_hz) * unit_max_shear_rate(amp)
-    return rate, inertial.inertial_number_eq332(rate, C1["diameter_m"], C1["density_kg_m3"], p_Pa)
+    return rate, inertial.inertial_number(rate, C1["diameter_m"], C1["density_kg_m3"], p_Pa)
 
 
 def max_frequency_hz(amp, limit=I_LIMIT, p_Pa=C1["p0_Pa"]):
@@ -1102,7 +1097,7 @@ def _summary(cfg, rows, pt, stop, p0_Pa, e_spec, warn_e, sim, wall, spec_path, s
                        "gamma_sh": cfg["gamma_sh"], "ramp_cycles": cfg["ramp_cycles"],
                        "liquefaction_p_Pa": cfg["liquefaction_p_Pa"], "max_cycles": cfg["max_cycles"],
                        "max_time_s": cfg["max_time_s"], "output_interval_s": cfg["output_interval_s"],
-                       "threads": cfg["threads"], "amplitude_rule": "verify.wavepaths.equal_strain_amplitudes",
+                       "threads": cfg["threads"], "amplitude_rule": "studies.wavepaths.equal_strain_amplitudes",
                        "inertial_limit": I_LIMIT},
         "engine_version": ee.__version__,
         "conventions": "stresses and normal strains compression-positive; SI",

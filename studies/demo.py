@@ -12,14 +12,11 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "build" / "python"))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-import engine_ext as ee  # noqa: E402
-from studies.prepare import make_specimen  # noqa: E402
+import engine_ext as ee
+from studies import REPO_ROOT as ROOT
+from studies.prepare import make_specimen
 
 
 def main(argv=None):

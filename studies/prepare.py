@@ -13,17 +13,11 @@ The procedure, as a method section would state it:
 """
 from __future__ import annotations
 
-import math
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT / "build" / "python") not in sys.path:
-    sys.path.insert(0, str(ROOT / "build" / "python"))
-import engine_ext as ee  # noqa: E402
+import engine_ext as ee
 
 
 def random_cloud(n: int, radii_m, solid_fraction: float = 0.30, seed: int = 0, max_tries: int = 2000):

@@ -89,12 +89,10 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from engine_ext.atomic_io import atomic_savez, atomic_write_text
 
-from studies.atomic_io import atomic_savez, atomic_write_text  # noqa: E402
-from studies.specimen_io import (ContactHistory, Specimen, SpecimenFileError, FLAG_ROLLING_LIMIT,  # noqa: E402
+from studies import REPO_ROOT as ROOT
+from studies.specimen_io import (ContactHistory, Specimen, SpecimenFileError, FLAG_ROLLING_LIMIT,
                                  FLAG_SLIDING, load_specimen, make_provenance, read_meta)
 
 RESULTS_DIR = ROOT / "results" / "specimens"
@@ -114,9 +112,6 @@ MU_R_MAX = 1.0  # rolling friction during compaction at k = KNOB_MAX
 
 def _ee():
     """engine_ext, imported lazily (the YADE and VTK commands must run without it)."""
-    p = str(ROOT / "build" / "python")
-    if p not in sys.path:
-        sys.path.insert(0, p)
     import engine_ext as ee
     return ee
 

@@ -111,11 +111,12 @@ def test_ramp_over_ten_cycles():
 
 
 def test_phases_match_wavepaths_series():
-    """The engine phases reproduce verify.wavepaths.path_series (the rule that set the
-    amplitudes), so the run's eps*_eqv per steady cycle equals SH's."""
+    """The engine phases reproduce verify.wavepaths.path_series (the verification suite's own
+    path definition, from spec/model.md), so the run's eps*_eqv per steady cycle equals SH's."""
+    from verify import wavepaths as vw
     for key in c1.PATH_KEYS:
         amp = c1.path_amplitudes(key)
-        ser = c1.wavepaths.path_series(amp, 400)
+        ser = vw.path_series(amp, 400)
         th = np.linspace(0.0, 2 * math.pi, 401)
         for i, t in enumerate(th[::50]):
             F = c1.deformation_formula(amp, 1.0, 0.0, t / (2 * math.pi))

@@ -1,9 +1,7 @@
 """engine_ext physics tests (issue 2). Each test states the fact and the tolerance it asserts."""
 import math
-import os
 import shutil
 import subprocess
-import sys
 import textwrap
 from pathlib import Path
 
@@ -318,8 +316,7 @@ def test_yade_driver_advances_engine_and_writes_back(tmp_path):
     """Inside YADE, O.run() advances engine_ext; positions and the cell written back match the
     engine state exactly, and O.time equals the engine time."""
     script = tmp_path / "drive.py"
-    script.write_text(textwrap.dedent(f"""
-        import sys; sys.path.insert(0, {str(ROOT / 'build' / 'python')!r})
+    script.write_text(textwrap.dedent("""
         from yade import pack, utils, O, FrictMat
         import numpy as np
         from engine_ext.yade_bridge import from_yade, Driver

@@ -28,7 +28,6 @@ pytestmark = pytest.mark.skipif(shutil.which("yade") is None, reason="YADE (yade
 
 SCRIPT_A = textwrap.dedent(r"""
     import sys, json
-    sys.path.insert(0, {repo!r})
     import numpy as np
     import yade
     from yade import O, pack, utils, Matrix3, Vector3
@@ -69,7 +68,6 @@ SCRIPT_A = textwrap.dedent(r"""
 
 SCRIPT_B = textwrap.dedent(r"""
     import sys
-    sys.path.insert(0, {repo!r})
     from studies.yade_io import import_yade, specimen_to_yade, specimen_from_yade
     from studies.specimen_io import load_specimen
     yade = import_yade()          # plain /usr/bin/python3: adds the Debian yade path
@@ -94,7 +92,6 @@ SCRIPT_B = textwrap.dedent(r"""
 
 SCRIPT_C = textwrap.dedent(r"""
     import sys, json
-    sys.path.insert(0, {repo!r})
     import numpy as np
     from studies.yade_io import import_yade, specimen_to_yade, specimen_from_yade
     from studies.specimen_io import Specimen
@@ -210,7 +207,7 @@ def test_yade_walls_and_mixed_cells(tmp_path):
 
 def test_import_path_documented():
     """From plain /usr/bin/python3, import_yade() makes `from yade import O` work."""
-    code = f"import sys; sys.path.insert(0, {REPO!r}); from studies.yade_io import import_yade; " \
+    code = "from studies.yade_io import import_yade; " \
            "y = import_yade(); from yade import O, utils; print('OK', y.config.version)"
     out = _run([PY, "-c", code], cwd=REPO)
     assert "OK 2023.02a" in out

@@ -1,27 +1,21 @@
-"""Tests of the YADE reference side (bench/yade_reference.py, bench/yade_runner.py,
+"""Tests of the YADE reference side (studies/yade_reference.py, studies/yade_runner.py,
 verify/yade_collisions.py, verify/yade_crossengine.py). They run the real YADE in subprocesses
 (never mocked) and are skipped only when `yade` is not installed. Total well under 60 s on a
 2-core machine (about 25 s measured).
 """
 import json
 import math
-import os
 import shutil
-import sys
 import textwrap
 
 import numpy as np
 import pytest
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-if REPO not in sys.path:
-    sys.path.insert(0, REPO)
-
 pytestmark = pytest.mark.skipif(shutil.which("yade") is None, reason="yade is not installed")
 
-from bench import yade_reference as yr  # noqa: E402  (pure python at import time)
-from bench.yade_runner import (run_yade_script, run_yade_cyclic_shear, run_yade_dump1,  # noqa: E402
-                               make_test_packing, YadeRunError)
+from studies import yade_reference as yr  # noqa: F401  (importable without YADE: pure python at import time)
+from studies.yade_runner import (run_yade_script, run_yade_cyclic_shear, run_yade_dump1,
+                                 make_test_packing, YadeRunError)
 
 E = 1.0e9
 R = 0.9e-3
@@ -80,8 +74,7 @@ def test_mapping_equal_spheres(tmp_path):
 
 ROLL_SCRIPT = textwrap.dedent(r"""
     import sys, json, math
-    sys.path.insert(0, REPO)
-    from bench import yade_reference as yr
+    from studies import yade_reference as yr
     import yade
     from yade import utils
     O = yade.Omega()
@@ -125,7 +118,7 @@ def test_rolling_cap(tmp_path):
     w = cap / (40 * kr * dt)  # reaches the cap after ~40 steps
     out = str(tmp_path / "roll.json")
     script = tmp_path / "roll.py"
-    script.write_text(ROLL_SCRIPT.replace("REPO", repr(REPO)).replace("MU_R", repr(mu_r))
+    script.write_text(ROLL_SCRIPT.replace("MU_R", repr(mu_r))
                       .replace("OMEGA", repr(w)).replace("NUP", "80").replace("NDOWN", "10")
                       .replace("OUT", repr(out)))
     run_yade_script(str(script), [], threads=1, timeout_s=60)
@@ -267,8 +260,8 @@ def test_shear_cycle_records(small_packing):
 
 def test_runner_error_has_stderr(tmp_path):
     bad = tmp_path / "bad.py"
-    bad.write_text("import sys\nsys.path.insert(0, %r)\nfrom bench import yade_reference as yr\n"
-                   "yr.remove_own_tmpdir()\nraise RuntimeError('deliberate failure 12345')\n" % REPO)
+    bad.write_text("from studies import yade_reference as yr\n"
+                   "yr.remove_own_tmpdir()\nraise RuntimeError('deliberate failure 12345')\n")
     with pytest.raises(YadeRunError) as ei:
         run_yade_script(str(bad), [], threads=1, timeout_s=60)
     assert "deliberate failure 12345" in str(ei.value)

@@ -1,6 +1,6 @@
 """Shared helpers of the engine checks (verify/engine_checks.py and its helper modules).
 
-* `ee()`: the engine_ext module (build/python on sys.path), or raises ImportError.
+* `ee()`: the engine_ext module, or raises ImportError.
 * `material(...)`, `options(...)`: keyword builders with this suite's defaults
   (campaign-2-like: d = 1.8 mm, rho = 2650 kg/m^3, E = 1 GPa, r_k = 1).
 * `pair_dt(...)`: Eq. 3.23, dt = pi/(2N) sqrt(m*/k_n) for one pair or one wall contact.
@@ -18,16 +18,10 @@ import fcntl
 import json
 import math
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-
-ROOT = Path(__file__).resolve().parents[1]
-for _p in (str(ROOT), str(ROOT / "build" / "python")):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
 
 D_M = 1.8e-3           # particle diameter of the engine checks (campaign 2)
 R_M = 0.5 * D_M

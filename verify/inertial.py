@@ -156,8 +156,12 @@ def check_theory(quick=False):
     s = summary()
     r = inertial_number_eq333(1.0, 1.8e-3, 2650, 1e5) / inertial_number_eq332(1.0, 1.8e-3, 2650, 1e5)
     g = s["campaign2_max_strain_rate_per_s"]
+    used_I, used_rate, used_limits = studies_inertial_check()
     asserts = [
         assertion("I(Eq. 3.33)/I(Eq. 3.32) - sqrt(π/6)", r - SQRT_PI_OVER_6, 1e-14),
+        assertion("campaign I, Eq. 3.32 and 3.33 (studies.inertial) vs this derivation (max rel.)", used_I, 1e-14),
+        assertion("campaign max strain rates (studies.inertial) vs this derivation (max rel.)", used_rate, 1e-14),
+        assertion("campaign limits (studies.inertial) - (1e-3, 2.5e-3) (max abs.)", used_limits, 0.0),
         assertion("I at the campaign-2 max rate - 2.5e-3",
                   inertial_number_eq332(g, C2["d_m"], C2["rho"], 1e5) - I_LIMIT_PT, 1e-15),
     ]
@@ -191,6 +195,24 @@ I > 2.5e-3):
 """
     return {"figures": s, "markdown": md, "assertions": asserts,
             "plots": {"I_vs_p": _plot}}
+
+
+def studies_inertial_check():
+    """The inertial numbers and rate limits the studies run on (studies.inertial, the code
+    under test) against this module's formulas: (max rel. deviation of I, max rel. deviation
+    of the max strain rate, max abs. deviation of the two limits from 1e-3 and 2.5e-3)."""
+    from studies import inertial as used
+
+    cases = [(15.08, C1["d_m"], C1["rho"], 1e5), (0.1, C2["d_m"], C2["rho"], 1e5), (3.7, 1e-3, 2000.0, 250.0)]
+    dev_I = dev_rate = 0.0
+    for g, d, rho, p in cases:
+        for form, mine in (("3.32", inertial_number_eq332), ("3.33", inertial_number_eq333)):
+            dev_I = max(dev_I, abs(used.inertial_number(g, d, rho, p, form) / mine(g, d, rho, p) - 1.0))
+            for lim in (I_LIMIT_QUASISTATIC, I_LIMIT_PT):
+                ours = lim / ((SQRT_PI_OVER_6 if form == "3.33" else 1.0) * d * math.sqrt(rho / p))
+                dev_rate = max(dev_rate, abs(used.max_strain_rate_per_s(d, rho, p, lim, form) / ours - 1.0))
+    dev_lim = max(abs(used.I_LIMIT_QUASISTATIC - 1e-3), abs(used.I_LIMIT_PT - 2.5e-3))
+    return dev_I, dev_rate, dev_lim
 
 
 def _plot():

@@ -508,6 +508,7 @@ def check_theory(quick=False):
     res = love_dispersion_residual(love["c_m_per_s"], **LOVE_EXAMPLE)
     closed_dev = max(abs(s["increments_per_cycle"][k] / s["increments_closed_form"][k] - 1)
                      for k in PATH_KEYS)
+    used_dev, phase_dev = studies_amplitudes_check()
     asserts = [
         assertion("Rayleigh secular equation residual (incompressible)",
                   rayleigh_secular(cR["c2_over_beta2"]), 1e-12),
@@ -524,6 +525,10 @@ def check_theory(quick=False):
         assertion("SH reference increment vs 4γ/√3 (rel.)",
                   s["sh_reference_increment_per_cycle"] / s["sh_reference_increment_exact"] - 1,
                   1e-12),
+        assertion("campaign amplitudes (studies.wavepaths): closed-form increment vs SH's 4γ/√3 (max rel.)",
+                  used_dev, 1e-7),
+        assertion("campaign phases (studies.wavepaths) vs this path definition (max abs. strain diff.)",
+                  phase_dev, 1e-15),
     ]
     amp_rows = []
     for r in s["comparison_with_printed"]:
@@ -586,6 +591,24 @@ RSN = 0.25 row (0.489 %, 0.122 %) inverted.
     return {"figures": s, "markdown": md, "assertions": asserts,
             "plots": {"rsn": lambda: _plot_rsn(cR), "love_ar": lambda: _plot_love(love),
                       "paths": lambda: _plot_paths(s["amplitudes"])}}
+
+
+def studies_amplitudes_check(gamma_sh=0.01, n_samples=400):
+    """The amplitudes and phases campaign 1 runs on (studies.wavepaths, the code under test),
+    checked by this module's own derivation: (max relative deviation of their exact per-cycle
+    increment (elliptic-integral closed form) from SH's 4γ/√3, max absolute difference between
+    their one-cycle strain series and path_series of this module)."""
+    from studies import wavepaths as used
+
+    ref = 4.0 * gamma_sh / math.sqrt(3.0)
+    keys = PATH_KEYS + ("Love_AR2.5", "Rayleigh_RSN0.5")
+    amps = used.equal_strain_amplitudes(gamma_sh, keys=keys)
+    inc_dev = max(abs(eqv_increment_closed_form(a) / ref - 1.0) for a in amps.values())
+    ser_dev = 0.0
+    for a in amps.values():
+        mine, theirs = path_series(a, n_samples), used.path_series(a, n_samples)
+        ser_dev = max(ser_dev, max(float(np.max(np.abs(mine[c] - theirs[c]))) for c in COMPONENTS))
+    return inc_dev, ser_dev
 
 
 def _plot_rsn(cR):

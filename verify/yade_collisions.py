@@ -327,8 +327,7 @@ def run_collision_table(en_list=EN_LIST, configs=tuple(CONFIGS), dt_defs=DT_DEFS
     en_target, dt_def, N, dt_s, en_measured (mean over phases), en_min, en_max, rel_error,
     kn_yade, cn_yade, en_continuous_yade_cn, ...). Writes out_json if given."""
     import tempfile
-    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-    from bench.yade_runner import run_yade_script, YadeRunError
+    from studies.yade_runner import run_yade_script, YadeRunError
     p = dict(params)
     p.update({"en_list": list(en_list), "configs": list(configs), "phases": list(phases),
               "dt_defs": [[str(k), int(n)] for k, n in dt_defs]})

@@ -1,11 +1,11 @@
 """YADE reference runs of the thesis contact law (CohFrictMat), run INSIDE yade.
 
-    yade -n -j1 -x bench/yade_reference.py --mode bench    --packing P.npz --params '{...}' --out R.json
-    yade -n -j1 -x bench/yade_reference.py --mode dump1    --packing P.npz --params '{...}' --out C.npz
-    yade -n -j1 -x bench/yade_reference.py --mode makepack --params '{"n": 2000}' --out P.npz
+    yade -n -j1 -x studies/yade_reference.py --mode bench    --packing P.npz --params '{...}' --out R.json
+    yade -n -j1 -x studies/yade_reference.py --mode dump1    --packing P.npz --params '{...}' --out C.npz
+    yade -n -j1 -x studies/yade_reference.py --mode makepack --params '{"n": 2000}' --out P.npz
 
 (--params takes a JSON string or the path of a JSON file.) Plain-python callers use
-bench/yade_runner.py, which launches these in a subprocess. See docs/yade_reference.md.
+studies/yade_runner.py, which launches these in a subprocess. See docs/yade_reference.md.
 
 Modes
 -----
@@ -95,10 +95,6 @@ def in_yade():
     rt = getattr(y, "runtime", None) if y is not None else None
     return rt is not None and getattr(rt, "opts", None) is not None
 
-
-def repo_root():
-    here = os.path.abspath(sys.argv[0]) if in_yade() else os.path.abspath(__file__)
-    return os.path.dirname(os.path.dirname(here))
 
 
 # ----------------------------------------------------------------------------------------
@@ -453,7 +449,7 @@ def run_dump1(pk, p, out_npz):
     d["iter"] = np.array(O.iter)
     d["n_particles"] = np.array(len(pk["radii_m"]))
     d["header"] = np.array(
-        "YADE %s one-step dump (bench/yade_reference.py --mode dump1). Forces Fn_N/Fs_N act on id2 "
+        "YADE %s one-step dump (studies/yade_reference.py --mode dump1). Forces Fn_N/Fs_N act on id2 "
         "(id1 gets -(Fn+Fs)); normal points id1->id2; branch = x2 + H cellDist - x1; "
         "contact point = x1 + (R1 - un/2) n; moment_on_id1 = -(M_bend + M_twist). "
         "Forces are those of step 0 (positions and velocities as given); pos/vel_after are "
@@ -547,7 +543,7 @@ def run_makepack(p, out_npz):
         "solid_fraction": np.array(Vs / abs(np.linalg.det(H))),
         "n_contacts": np.array(nc),
         "header": np.array(
-            "Test packing made by YADE %s (bench/yade_reference.py --mode makepack): makeCloud + "
+            "Test packing made by YADE %s (studies/yade_reference.py --mode makepack): makeCloud + "
             "isotropic strain-rate servo, mu=%g, E=%g Pa, r_k=%g, mass-scaled x%g during compaction; "
             "velocities are fluctuations (affine part removed). stress_Pa and p_Pa are "
             "compression-positive." % (yade_version(), p["mu_compaction"], p["young"], p["poisson"],
@@ -561,7 +557,7 @@ def run_makepack(p, out_npz):
 
 
 def main(argv):
-    ap = argparse.ArgumentParser(prog="yade -n -jT -x bench/yade_reference.py")
+    ap = argparse.ArgumentParser(prog="yade -n -jT -x studies/yade_reference.py")
     ap.add_argument("--mode", choices=("bench", "dump1", "makepack"), default="bench")
     ap.add_argument("--packing", default=None)
     ap.add_argument("--params", default="")
