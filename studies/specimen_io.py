@@ -23,8 +23,14 @@ save_specimen(spec, path)       atomic write (temp file in the same folder, fsyn
 load_specimen(path)             verify format, version (migrating old ones), checksum
 read_meta(path)                 the JSON header only
 make_provenance(procedure, parameters=None, seed=None, engine_version=None)
+canonical_material(material), friction(material)   the material dict under the names below
 SpecimenFileError, UnsupportedVersionError
 FORMAT_NAME, FORMAT_VERSION, supported_versions()
+
+Names: one spelling per quantity (studies.parameters): the per-particle density array is
+density_kg_m3, a wall's Young modulus young_Pa, and the material dict uses MATERIAL_KEYS.
+Version 1 files (density_kg_per_m3, wall_E_Pa and the material names of LEGACY_MATERIAL_NAMES)
+are migrated on load (1 -> 2); files are written as version 2.
 """
 from __future__ import annotations
 
@@ -44,7 +50,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 FORMAT_NAME = "dem-specimen"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 META_KEY = "__meta__"
 
 # Contact flag bits (ContactHistory.flags)
@@ -55,12 +61,12 @@ STRESS_CONVENTION = "compression-positive"
 
 # Array layout of the current version: name -> (dtype, shape template).
 # 'N' particles, 'W' walls, 'C' contacts.
-_LAYOUT_V1: Dict[str, Tuple[str, Tuple[Any, ...]]] = {
+_LAYOUT: Dict[str, Tuple[str, Tuple[Any, ...]]] = {
     "positions_m": ("<f8", ("N", 3)),
     "radii_m": ("<f8", ("N",)),
     "velocities_m_per_s": ("<f8", ("N", 3)),
     "spins_rad_per_s": ("<f8", ("N", 3)),
-    "density_kg_per_m3": ("<f8", ("N",)),  # optional
+    "density_kg_m3": ("<f8", ("N",)),  # optional
     "cell_H_m": ("<f8", (3, 3)),
     "cell_origin_m": ("<f8", (3,)),
     "cell_periodic": ("|b1", (3,)),
@@ -70,7 +76,7 @@ _LAYOUT_V1: Dict[str, Tuple[str, Tuple[Any, ...]]] = {
     "wall_sense": ("<i8", ("W",)),
     "wall_position_m": ("<f8", ("W",)),
     "wall_velocity_m_per_s": ("<f8", ("W", 3)),
-    "wall_E_Pa": ("<f8", ("W",)),
+    "wall_young_Pa": ("<f8", ("W",)),
     "wall_no_slip": ("|b1", ("W",)),
     "contact_i": ("<i8", ("C",)),
     "contact_j": ("<i8", ("C",)),
@@ -79,7 +85,14 @@ _LAYOUT_V1: Dict[str, Tuple[str, Tuple[Any, ...]]] = {
     "contact_mr_Nm": ("<f8", ("C", 3)),
     "contact_flags": ("<i4", ("C",)),
 }
-_OPTIONAL_V1 = ("density_kg_per_m3", "stress_Pa")
+_RENAMED_V1 = {"density_kg_per_m3": "density_kg_m3", "wall_E_Pa": "wall_young_Pa"}   # arrays, 1 -> 2
+
+# The material dict: recommended names, and the names version-1 files used for them.
+MATERIAL_KEYS = ("density_kg_m3", "young_Pa", "poisson_nu", "mu", "mu_static", "mu_dynamic", "restitution",
+                 "stiffness_ratio", "mu_rolling", "wall_young_Pa")
+LEGACY_MATERIAL_NAMES = {"density_kg_per_m3": "density_kg_m3", "E_Pa": "young_Pa", "nu": "poisson_nu",
+                         "mu_s": "mu_static", "mu_d": "mu_dynamic", "r_k": "stiffness_ratio", "mu_r": "mu_rolling",
+                         "wall_E_Pa": "wall_young_Pa"}
 
 _PROVENANCE_KEYS = ("procedure", "parameters", "seed", "engine_version", "created_utc", "git_commit")
 
@@ -196,6 +209,31 @@ def make_provenance(procedure: str, parameters: Optional[dict] = None, seed: Opt
     return _jsonable(prov, "provenance")
 
 
+def canonical_material(material: dict) -> dict:
+    """The material dict with the names of MATERIAL_KEYS: the names of LEGACY_MATERIAL_NAMES
+    (files written before the names were unified) are renamed, other keys kept; mu_static and
+    mu_dynamic that are equal become one mu. Raises ValueError if both spellings of one
+    quantity are given with different values."""
+    out: Dict[str, Any] = {}
+    for k, v in material.items():
+        new = LEGACY_MATERIAL_NAMES.get(k, k)
+        if new in out and out[new] != v:
+            raise ValueError(f"material: {k!r} and {new!r} name the same quantity with different values "
+                             f"({v!r}, {out[new]!r}); keep {new!r}")
+        out[new] = v
+    if "mu_static" in out and out.get("mu_dynamic", out["mu_static"]) == out["mu_static"] \
+            and out.get("mu", out["mu_static"]) == out["mu_static"]:
+        out["mu"] = out.pop("mu_static")
+        out.pop("mu_dynamic", None)
+    return out
+
+
+def friction(material: dict, default: float = 0.5) -> Tuple[float, float]:
+    """(mu_static, mu_dynamic) of a canonical material dict (mu when they are one value)."""
+    mu_s = float(material.get("mu_static", material.get("mu", default)))
+    return mu_s, float(material.get("mu_dynamic", material.get("mu", mu_s)))
+
+
 # --------------------------------------------------------------------------------------
 # data classes
 
@@ -243,7 +281,7 @@ class Specimen:
     cell_H_m: Any
     velocities_m_per_s: Any = None
     spins_rad_per_s: Any = None
-    density_kg_per_m3: Any = None           # optional per-particle density; else material['density_kg_per_m3']
+    density_kg_m3: Any = None               # optional per-particle density; else material['density_kg_m3']
     periodic: Any = (True, True, True)      # periodic flag per axis
     cell_origin_m: Any = (0.0, 0.0, 0.0)    # the cell is {origin + H·s, s in [0,1)^3}
     cell_L_per_s: Any = None                # velocity gradient of the cell, Hdot = L·H
@@ -253,7 +291,8 @@ class Specimen:
     contacts: Optional[ContactHistory] = None
     provenance: Dict[str, Any] = dataclasses.field(default_factory=_default_provenance)
 
-    WALL_KEYS = ("axis", "sense", "position_m", "velocity_m_per_s", "E_Pa", "no_slip", "name")
+    WALL_KEYS = ("axis", "sense", "position_m", "velocity_m_per_s", "young_Pa", "no_slip", "name")
+    LEGACY_WALL_KEYS = {"E_Pa": "young_Pa"}     # accepted on input, stored under the new name
 
     def __post_init__(self) -> None:
         self.validate()
@@ -276,12 +315,12 @@ class Specimen:
                                                else self.velocities_m_per_s, "velocities_m_per_s", (n, 3))
         self.spins_rad_per_s = _float_array(np.zeros((n, 3)) if self.spins_rad_per_s is None
                                             else self.spins_rad_per_s, "spins_rad_per_s", (n, 3))
-        if self.density_kg_per_m3 is not None:
-            self.density_kg_per_m3 = _float_array(self.density_kg_per_m3, "density_kg_per_m3", (n,))
-            if np.any(self.density_kg_per_m3 <= 0):
-                k = int(np.argmax(self.density_kg_per_m3 <= 0))
-                raise ValueError(f"density_kg_per_m3: must be > 0 (allowed range (0, inf) kg/m^3); "
-                                 f"found {self.density_kg_per_m3[k]!r} at index {k}")
+        if self.density_kg_m3 is not None:
+            self.density_kg_m3 = _float_array(self.density_kg_m3, "density_kg_m3", (n,))
+            if np.any(self.density_kg_m3 <= 0):
+                k = int(np.argmax(self.density_kg_m3 <= 0))
+                raise ValueError(f"density_kg_m3: must be > 0 (allowed range (0, inf) kg/m^3); "
+                                 f"found {self.density_kg_m3[k]!r} at index {k}")
         H = _float_array(self.cell_H_m, "cell_H_m", (3, 3))
         norms = np.linalg.norm(H, axis=0)
         if np.any(norms == 0):
@@ -313,7 +352,7 @@ class Specimen:
         # material and provenance
         if not isinstance(self.material, dict):
             raise ValueError(f"material: must be a dict, found {type(self.material).__name__}")
-        self.material = _jsonable(self.material, "material")
+        self.material = canonical_material(_jsonable(self.material, "material"))   # written under the new names
         if not isinstance(self.provenance, dict):
             raise ValueError(f"provenance: must be a dict, found {type(self.provenance).__name__}")
         prov = _jsonable(self.provenance, "provenance")
@@ -362,6 +401,11 @@ class Specimen:
         where = f"walls[{k}]"
         if not isinstance(w, dict):
             raise ValueError(f"{where}: must be a dict, found {type(w).__name__}")
+        for old, new in self.LEGACY_WALL_KEYS.items():
+            if old in w:
+                if new in w:
+                    raise ValueError(f"{where}: both '{old}' and '{new}' given; use '{new}'")
+                w = {(new if k == old else k): v for k, v in w.items()}
         unknown = set(w) - set(self.WALL_KEYS)
         if unknown:
             raise ValueError(f"{where}: unknown keys {sorted(unknown)}; allowed {list(self.WALL_KEYS)}")
@@ -379,9 +423,9 @@ class Specimen:
             raise ValueError(f"{where}['sense']: must be -1, 0 or +1 (side facing the particles; 0 = both), found {sense!r}")
         pos = _float_array(w["position_m"], f"{where}['position_m']", ())
         vel = _float_array(w.get("velocity_m_per_s", (0.0, 0.0, 0.0)), f"{where}['velocity_m_per_s']", (3,))
-        E = _float_array(w.get("E_Pa", 0.0) if w.get("E_Pa") is not None else 0.0, f"{where}['E_Pa']", ())
+        E = _float_array(w.get("young_Pa", 0.0) if w.get("young_Pa") is not None else 0.0, f"{where}['young_Pa']", ())
         if E < 0:
-            raise ValueError(f"{where}['E_Pa']: must be >= 0 Pa (0 = not specified), found {float(E)!r}")
+            raise ValueError(f"{where}['young_Pa']: must be >= 0 Pa (0 = not specified), found {float(E)!r}")
         ns = w.get("no_slip", False)
         if not isinstance(ns, (bool, np.bool_)):
             raise ValueError(f"{where}['no_slip']: must be a bool, found {ns!r}")
@@ -389,7 +433,7 @@ class Specimen:
         if not isinstance(name, str):
             raise ValueError(f"{where}['name']: must be a string, found {name!r}")
         return {"axis": axis, "sense": int(sense), "position_m": float(pos), "velocity_m_per_s": tuple(float(v) for v in vel),
-                "E_Pa": float(E), "no_slip": bool(ns), "name": name}
+                "young_Pa": float(E), "no_slip": bool(ns), "name": name}
 
     # ---------------------------------------------------------------- derived
     @property
@@ -503,7 +547,7 @@ def _to_arrays(spec: Specimen) -> Dict[str, np.ndarray]:
         "wall_sense": np.array([x["sense"] for x in w], dtype="<i8"),
         "wall_position_m": np.array([x["position_m"] for x in w], dtype="<f8"),
         "wall_velocity_m_per_s": np.array([x["velocity_m_per_s"] for x in w], dtype="<f8").reshape(len(w), 3),
-        "wall_E_Pa": np.array([x["E_Pa"] for x in w], dtype="<f8"),
+        "wall_young_Pa": np.array([x["young_Pa"] for x in w], dtype="<f8"),
         "wall_no_slip": np.array([x["no_slip"] for x in w], dtype="|b1"),
         "contact_i": c.i,
         "contact_j": c.j,
@@ -512,11 +556,11 @@ def _to_arrays(spec: Specimen) -> Dict[str, np.ndarray]:
         "contact_mr_Nm": c.mr_Nm,
         "contact_flags": c.flags,
     }
-    if spec.density_kg_per_m3 is not None:
-        arrays["density_kg_per_m3"] = spec.density_kg_per_m3
+    if spec.density_kg_m3 is not None:
+        arrays["density_kg_m3"] = spec.density_kg_m3
     if spec.stress_Pa is not None:
         arrays["stress_Pa"] = spec.stress_Pa
-    return {k: np.ascontiguousarray(v, dtype=_LAYOUT_V1[k][0]) for k, v in arrays.items()}
+    return {k: np.ascontiguousarray(v, dtype=_LAYOUT[k][0]) for k, v in arrays.items()}
 
 
 def _json_part(spec: Specimen) -> dict:
@@ -641,11 +685,22 @@ def _upgrade_0_to_1(arrays: Dict[str, np.ndarray], meta: dict) -> Tuple[Dict[str
     return out, meta
 
 
+def _upgrade_1_to_2(arrays: Dict[str, np.ndarray], meta: dict) -> Tuple[Dict[str, np.ndarray], dict]:
+    """Version 2 spells each quantity once (studies.parameters): the arrays density_kg_per_m3 and
+    wall_E_Pa become density_kg_m3 and wall_young_Pa, the material dict takes MATERIAL_KEYS."""
+    out = {_RENAMED_V1.get(k, k): v for k, v in arrays.items()}
+    meta = dict(meta)
+    meta["format_version"] = 2
+    meta["material"] = canonical_material(meta.get("material") or {})
+    return out, meta
+
+
 _V0_KEYS = ("positions_m", "radii_m", "cell_H_m", "velocities_m_per_s", "spins_rad_per_s")
 
 # from_version -> function(arrays, meta) -> (arrays, meta) at from_version + 1
 UPGRADERS: Dict[int, Callable[[Dict[str, np.ndarray], dict], Tuple[Dict[str, np.ndarray], dict]]] = {
     0: _upgrade_0_to_1,
+    1: _upgrade_1_to_2,
 }
 
 
@@ -807,7 +862,7 @@ def _from_arrays(arrays: Dict[str, np.ndarray], meta: dict) -> Specimen:
             "sense": int(arrays["wall_sense"][k]),
             "position_m": float(arrays["wall_position_m"][k]),
             "velocity_m_per_s": tuple(float(x) for x in arrays["wall_velocity_m_per_s"][k]),
-            "E_Pa": float(arrays["wall_E_Pa"][k]),
+            "young_Pa": float(arrays["wall_young_Pa"][k]),
             "no_slip": bool(arrays["wall_no_slip"][k]),
             "name": names[k] if names else "",
         })
@@ -822,7 +877,7 @@ def _from_arrays(arrays: Dict[str, np.ndarray], meta: dict) -> Specimen:
         cell_H_m=arrays["cell_H_m"],
         velocities_m_per_s=arrays.get("velocities_m_per_s"),
         spins_rad_per_s=arrays.get("spins_rad_per_s"),
-        density_kg_per_m3=arrays.get("density_kg_per_m3"),
+        density_kg_m3=arrays.get("density_kg_m3"),
         periodic=tuple(bool(x) for x in arrays["cell_periodic"]),
         cell_origin_m=arrays.get("cell_origin_m", np.zeros(3)),
         cell_L_per_s=arrays.get("cell_L_per_s"),

@@ -177,8 +177,8 @@ def export_specimen_vtk(spec, basename: str, binary: bool = False,
 
     Point data: radius, velocity, spin, particle id, density (if per particle) and `scalars`."""
     sc = {"id": np.arange(spec.n_particles, dtype=float)}
-    if spec.density_kg_per_m3 is not None:
-        sc["density"] = spec.density_kg_per_m3
+    if spec.density_kg_m3 is not None:
+        sc["density"] = spec.density_kg_m3
     sc.update(scalars or {})
     p1 = write_spheres_vtk(basename + "_spheres.vtk", spec.positions_m, spec.radii_m, spec.velocities_m_per_s,
                            spec.spins_rad_per_s, scalars=sc, binary=binary,

@@ -37,11 +37,12 @@ Limitations (YADE 2023.02a)
 Materials
 ---------
 With material=None a FrictMat is made from spec.material:
-  young <- E_Pa, poisson <- r_k (YADE's Ip2_FrictMat_FrictMat_FrictPhys uses ks = kn·poisson,
-  so `poisson` is the shear-to-normal stiffness ratio r_k, see reference/yade_notes.md),
-  frictionAngle <- atan(mu_s), density <- density_kg_per_m3; missing keys fall back to
+  young <- young_Pa, poisson <- stiffness_ratio (YADE's Ip2_FrictMat_FrictMat_FrictPhys uses
+  ks = kn·poisson, so `poisson` is the shear-to-normal stiffness ratio, see
+  reference/yade_notes.md), frictionAngle <- atan(mu), density <- density_kg_m3 (a dict with
+  the names of version-1 files is read through specimen_io.canonical_material); missing keys fall back to
   DEFAULT_MATERIAL and the values used are returned. Pass a dict of FrictMat attributes or
-  a YADE Material instance to override. Walls get a copy with young = wall E_Pa when given.
+  a YADE Material instance to override. Walls get a copy with young = the wall's young_Pa when given.
 
 Importing YADE from /usr/bin/python3: import_yade() adds
 /usr/lib/x86_64-linux-gnu/yade-double/py to sys.path (docs/CONVENTIONS.md); inside
@@ -57,11 +58,11 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from studies.specimen_io import ContactHistory, Specimen, make_provenance
+from studies.specimen_io import ContactHistory, Specimen, canonical_material, friction, make_provenance
 
 YADE_PY_PATH = "/usr/lib/x86_64-linux-gnu/yade-double/py"
 
-DEFAULT_MATERIAL = {"E_Pa": 1.0e8, "r_k": 1.0, "mu_s": 0.5, "density_kg_per_m3": 2650.0}
+DEFAULT_MATERIAL = {"young_Pa": 1.0e8, "stiffness_ratio": 1.0, "mu": 0.5, "density_kg_m3": 2650.0}
 
 
 def import_yade():
@@ -97,10 +98,10 @@ def _np33(m) -> np.ndarray:
 
 def frictmat_parameters(material: Dict[str, Any]) -> Dict[str, float]:
     """FrictMat attributes from a specimen material dict (see module docstring)."""
-    m = dict(DEFAULT_MATERIAL)
-    m.update({k: v for k, v in (material or {}).items() if k in DEFAULT_MATERIAL and v is not None})
-    return {"young": float(m["E_Pa"]), "poisson": float(m["r_k"]),
-            "frictionAngle": math.atan(float(m["mu_s"])), "density": float(m["density_kg_per_m3"])}
+    given = {k: v for k, v in canonical_material(material or {}).items() if v is not None}
+    m = {**DEFAULT_MATERIAL, **given}
+    return {"young": float(m["young_Pa"]), "poisson": float(m["stiffness_ratio"]),
+            "frictionAngle": math.atan(friction(m)[0]), "density": float(m["density_kg_m3"])}
 
 
 def specimen_to_yade(spec: Specimen, O=None, *, material=None, clear: bool = True,
@@ -152,9 +153,9 @@ def specimen_to_yade(spec: Specimen, O=None, *, material=None, clear: bool = Tru
         b = utils.sphere(_vec(y, spec.positions_m[k]), float(spec.radii_m[k]), material=mat)
         b.state.vel = _vec(y, spec.velocities_m_per_s[k])
         b.state.angVel = _vec(y, spec.spins_rad_per_s[k])
-        if spec.density_kg_per_m3 is not None:
+        if spec.density_kg_m3 is not None:
             r = float(spec.radii_m[k])
-            m = float(spec.density_kg_per_m3[k]) * 4.0 / 3.0 * math.pi * r ** 3
+            m = float(spec.density_kg_m3[k]) * 4.0 / 3.0 * math.pi * r ** 3
             b.state.mass = m
             inertia = 0.4 * m * r * r
             b.state.inertia = y.Vector3(inertia, inertia, inertia)
@@ -164,8 +165,8 @@ def specimen_to_yade(spec: Specimen, O=None, *, material=None, clear: bool = Tru
     if not periodic:
         for w in spec.walls:
             wm = mat
-            if w["E_Pa"] > 0 and w["E_Pa"] != getattr(mat, "young", None):
-                wm = y.FrictMat(young=w["E_Pa"], poisson=getattr(mat, "poisson", 1.0),
+            if w["young_Pa"] > 0 and w["young_Pa"] != getattr(mat, "young", None):
+                wm = y.FrictMat(young=w["young_Pa"], poisson=getattr(mat, "poisson", 1.0),
                                 frictionAngle=getattr(mat, "frictionAngle", 0.0),
                                 density=getattr(mat, "density", 1000.0), label=f"wall_{len(wall_ids)}")
                 O.materials.append(wm)
@@ -183,7 +184,7 @@ def specimen_from_yade(O=None, *, material: Optional[Dict[str, Any]] = None, inc
     """Read the YADE scene O (default yade.O) into a Specimen (spheres and Wall bodies).
 
     material: extra entries merged over those read from the first sphere's material
-    (E_Pa = young, r_k = poisson, mu_s = tan(frictionAngle), density_kg_per_m3).
+    (young_Pa = young, stiffness_ratio = poisson, mu = tan(frictionAngle), density_kg_m3).
     Per-particle density is stored only when some sphere's mass differs from
     material density × sphere volume by more than density_rtol."""
     y = import_yade()
@@ -217,13 +218,13 @@ def specimen_from_yade(O=None, *, material: Optional[Dict[str, Any]] = None, inc
     rho = mass / (4.0 / 3.0 * math.pi * rad ** 3)
     mat0 = spheres[0].material
     mat_dict: Dict[str, Any] = {"yade_material_class": type(mat0).__name__}
-    for attr, key in (("young", "E_Pa"), ("poisson", "r_k"), ("density", "density_kg_per_m3")):
+    for attr, key in (("young", "young_Pa"), ("poisson", "stiffness_ratio"), ("density", "density_kg_m3")):
         if hasattr(mat0, attr):
             mat_dict[key] = float(getattr(mat0, attr))
     if hasattr(mat0, "frictionAngle"):
-        mat_dict["mu_s"] = math.tan(float(mat0.frictionAngle))
-    mat_dict.update(material or {})
-    ref_rho = mat_dict.get("density_kg_per_m3")
+        mat_dict["mu"] = math.tan(float(mat0.frictionAngle))
+    mat_dict.update(canonical_material(material or {}))
+    ref_rho = mat_dict.get("density_kg_m3")
     same_mat = all(b.material is mat0 or b.material.id == mat0.id for b in spheres)
     if ref_rho and same_mat and np.all(np.abs(rho - ref_rho) <= density_rtol * ref_rho):
         density = None
@@ -256,7 +257,7 @@ def specimen_from_yade(O=None, *, material: Optional[Dict[str, Any]] = None, inc
         a = int(w.shape.axis)
         wall_list.append({"axis": a, "sense": int(w.shape.sense), "position_m": float(w.state.pos[a]),
                           "velocity_m_per_s": tuple(_np3(w.state.vel)),
-                          "E_Pa": float(getattr(w.material, "young", 0.0)), "no_slip": False,
+                          "young_Pa": float(getattr(w.material, "young", 0.0)), "no_slip": False,
                           "name": w.material.label if w.material.label else ""})
     contacts = None
     phys_kinds = set()
@@ -297,5 +298,5 @@ def specimen_from_yade(O=None, *, material: Optional[Dict[str, Any]] = None, inc
     version = getattr(getattr(y, "config", None), "version", "unknown")
     prov = make_provenance(procedure, params, seed=seed, engine_version=f"YADE {version}")
     return Specimen(positions_m=pos, radii_m=rad, cell_H_m=H, velocities_m_per_s=vel, spins_rad_per_s=spin,
-                    density_kg_per_m3=density, periodic=periodic, cell_origin_m=origin, cell_L_per_s=L,
+                    density_kg_m3=density, periodic=periodic, cell_origin_m=origin, cell_L_per_s=L,
                     stress_Pa=stress, walls=wall_list, material=mat_dict, contacts=contacts, provenance=prov)

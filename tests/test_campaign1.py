@@ -1,4 +1,4 @@
-"""Campaign 1 study layer (studies/campaign1.py): controller kinematics, stop rule, exact
+"""Campaign 1 study layer (studies/campaign1/ on studies/runner.py): controller kinematics, stop rule, exact
 resume after a kill, refusal of bad options, specimen selection by e. A tiny target-e
 specimen (200 particles, e = 0.79 within 0.005, studies.specimen; about 3 s) is made once
 by the session fixture and cached, with its search trials, under
@@ -16,7 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import engine_ext as ee
+from engine_ext import state_io
 from studies import campaign1 as c1
+from studies.specimen import SpecimenCache
 
 ROOT = Path(__file__).resolve().parents[1]
 CACHE = ROOT / "results" / "tmp" / "test_campaign1" / "specimens"
@@ -26,9 +29,9 @@ SEED = 7
 
 @pytest.fixture(scope="session")
 def tiny_specimen():
-    spec, st, path = c1.load_or_build_specimen(str(CACHE), N_TINY, SEED, quiet=True, e=0.79)
+    path, spec, st = c1.target_specimen(0.79, "quick", N_TINY, SEED, SpecimenCache.at(CACHE), quiet=True)
     assert st is not None
-    assert path == c1.target_specimen_file(CACHE, "quick", 0.79, N_TINY, SEED)
+    assert path == c1.target_specimen_file(SpecimenCache.at(CACHE), "quick", 0.79, N_TINY, SEED)
     return spec, st, path
 
 
@@ -45,8 +48,8 @@ def _gas_sim():
     x = (np.arange(8)[:, None] // np.array([1, 2, 4]) % 2) * side / 2 + side / 4 + rng.normal(0, 1e-5, (8, 3))
     H = np.diag([side, side * 1.1, side * 0.9])
     H[0, 1] = 2e-4
-    return c1.ee.simulation(x, np.full(8, 0.2e-3), H, material=c1._material(),
-                            options=c1.ee.options(rolling=True, twisting=True), steps_per_cycle_N=15.0)
+    return ee.simulation(x, np.full(8, 0.2e-3), H, material=c1.CAMPAIGN.material(),
+                         options=ee.options(rolling=True, twisting=True), steps_per_cycle_N=15.0)
 
 
 # --------------------------------------------------------------------------------------
@@ -246,6 +249,27 @@ def test_e_selects_target_specimen_and_reuses_it(tiny_specimen, tmp_path):
     assert ra.tobytes() == rb.tobytes()                              # same exact state from the sidecar
 
 
+def test_specimen_file_without_sidecar_runs_close_to_the_exact_start(tiny_specimen, tmp_path):
+    """--specimen FILE without its engine-state sidecar starts from the file's contact table
+    (studies.history_transfer): the same p'0 as the exact start (the file's stress, to 1e-12)
+    and p' within 0.1 % of p'0 over the first 0.1 cycle. (Before the one transfer function,
+    this start had p'0 = 0 and failed with a division by zero.)"""
+    import shutil
+    _, _, path = tiny_specimen
+    bare = tmp_path / "bare.npz"
+    shutil.copy(path, bare)
+    exact = c1.run_path(_cfg("SHV", cycles=0.1), tmp_path / "exact", figures=False, quiet=True)
+    with pytest.warns(UserWarning, match="contact history taken from the specimen file"):
+        approx = c1.run_path(c1.run_config("SHV", 0.79, "quick", cycles=0.1, specimen=str(bare)), tmp_path / "bare",
+                             figures=False, quiet=True)
+    assert approx["p0_kPa"] == pytest.approx(exact["p0_kPa"], rel=1e-12)
+    ra = _read_rows(tmp_path / "exact" / "SHV_e0.79" / "timeseries.csv")
+    rb = _read_rows(tmp_path / "bare" / "SHV_e0.79" / "timeseries.csv")
+    assert ra.shape == rb.shape
+    P = c1.COL["p_kPa"]
+    assert np.max(np.abs(rb[:, P] - ra[:, P])) < 1e-3 * exact["p0_kPa"]
+
+
 def test_target_specimen_check_refuses_other_build_and_e(tiny_specimen, monkeypatch):
     """A cached specimen is only reused for its e (within 0.005), its n and the engine build
     that made it; otherwise target_specimen makes a new one."""
@@ -255,8 +279,9 @@ def test_target_specimen_check_refuses_other_build_and_e(tiny_specimen, monkeypa
     assert "particles" in c1.check_target_specimen(path, 0.79, N_TINY + 1)[2]
     assert "seed" in c1.check_target_specimen(path, 0.79, N_TINY, SEED + 1)[2]
     # reference mode: the thesis-size files of results/specimens/README.md
-    assert c1.target_specimen_file(CACHE, "reference", 0.79, 16672, 0) == CACHE / "thesis" / "c1_e0.79_n16672.npz"
-    assert c1.target_specimen_file(CACHE, "reference", 0.75, 17053, 3).name == "c1_e0.75_n17053_s3.npz"
+    cache = SpecimenCache.at(CACHE)
+    assert c1.target_specimen_file(cache, "reference", 0.79, 16672, 0) == CACHE / "thesis" / "c1_e0.79_n16672.npz"
+    assert c1.target_specimen_file(cache, "reference", 0.75, 17053, 3).name == "c1_e0.75_n17053_s3.npz"
     from studies import specimen as S
     monkeypatch.setattr(S, "engine_fingerprint", lambda: "engine_ext 0 build other")
     assert "another engine build" in c1.check_target_specimen(path, 0.79, N_TINY)[2]
@@ -267,8 +292,8 @@ def test_target_specimen_check_refuses_other_build_and_e(tiny_specimen, monkeypa
 
 
 def _final_state(d):
-    with np.load(d / "final_state.npz") as z:
-        return {k: np.array(z[k]) for k in z.files}
+    state, _, _ = state_io.load(d / "final_state.npz")
+    return {k: np.asarray(v) for k, v in state.items()}
 
 
 def test_resume_after_kill_is_bitwise(tiny_specimen, tmp_path):

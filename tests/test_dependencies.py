@@ -97,7 +97,7 @@ def _files():
 
 def test_sources_found():
     names = {str(p.relative_to(ROOT)) for _, p in _files()}
-    for must in ("engine_ext/python/engine_ext/state_io.py", "studies/wavepaths.py", "studies/inertial.py",
+    for must in ("engine_ext/python/engine_ext/state_io.py", "studies/campaign1/__init__.py", "studies/runner.py",
                  "verify/wavepaths.py", "bench/__main__.py"):
         assert must in names, must
 

@@ -18,9 +18,9 @@ def make_spec(n=50, seed=0, walls=False):
     per = (True, True, not walls)
     wl = []
     if walls:
-        wl = [{"axis": 2, "sense": 1, "position_m": 0.0, "E_Pa": 1e11, "no_slip": True, "name": "bottom",
+        wl = [{"axis": 2, "sense": 1, "position_m": 0.0, "young_Pa": 1e11, "no_slip": True, "name": "bottom",
                "velocity_m_per_s": (1e-3, 0.0, 0.0)},
-              {"axis": 2, "sense": -1, "position_m": 0.012, "E_Pa": 1e11, "name": "top"}]
+              {"axis": 2, "sense": -1, "position_m": 0.012, "young_Pa": 1e11, "name": "top"}]
     c = 7
     contacts = ContactHistory(i=rng.integers(0, n // 2, c), j=rng.integers(n // 2, n, c),
                               shift=np.array([[0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 0, 0], [1, 1, 0], [0, 0, 0],
@@ -36,20 +36,20 @@ def make_spec(n=50, seed=0, walls=False):
         cell_H_m=H,
         velocities_m_per_s=rng.normal(size=(n, 3)) * 1e-3,
         spins_rad_per_s=rng.normal(size=(n, 3)),
-        density_kg_per_m3=np.full(n, 2650.0) + rng.random(n),
+        density_kg_m3=np.full(n, 2650.0) + rng.random(n),
         periodic=per,
         cell_L_per_s=np.array([[0, 0, 0], [0.1, 0, 0], [0, 0, 0]], dtype=float),
         stress_Pa=np.diag([1e5, 1.1e5, 0.9e5]),
         walls=wl,
-        material={"E_Pa": 1e8, "nu": 0.3, "mu_s": 0.5, "mu_d": 0.5, "restitution": 0.3, "r_k": 1.0, "mu_r": 0.35,
-                  "density_kg_per_m3": 2650.0, "list": (1, 2.5)},
+        material={"young_Pa": 1e8, "poisson_nu": 0.3, "mu": 0.5, "restitution": 0.3, "stiffness_ratio": 1.0,
+                  "mu_rolling": 0.35, "density_kg_m3": 2650.0, "list": (1, 2.5)},
         contacts=contacts,
         provenance=make_provenance("unit-test", {"alpha": 0.1}, seed=seed, engine_version="none"),
     )
 
 
 def assert_same(a: Specimen, b: Specimen):
-    for name in ("positions_m", "radii_m", "velocities_m_per_s", "spins_rad_per_s", "density_kg_per_m3",
+    for name in ("positions_m", "radii_m", "velocities_m_per_s", "spins_rad_per_s", "density_kg_m3",
                  "cell_H_m", "cell_origin_m", "cell_L_per_s", "stress_Pa"):
         x, y = getattr(a, name), getattr(b, name)
         if x is None or y is None:
@@ -91,7 +91,7 @@ def test_minimal_specimen_defaults(tmp_path):
     s.save(p)
     t = load_specimen(p)
     assert_same(s, t)
-    assert t.density_kg_per_m3 is None and t.stress_Pa is None and len(t.contacts) == 0
+    assert t.density_kg_m3 is None and t.stress_Pa is None and len(t.contacts) == 0
     assert t.provenance["procedure"] == "unspecified"
 
 
@@ -205,7 +205,7 @@ def test_checksum_covers_material_and_provenance(tmp_path):
     p = _saved(tmp_path)
 
     def mutate(arrays, meta):
-        meta["material"]["mu_s"] = 0.6
+        meta["material"]["mu"] = 0.6
     _rewrite(p, mutate)
     with pytest.raises(SpecimenFileError, match="checksum mismatch"):
         load_specimen(p)
@@ -227,16 +227,64 @@ def test_wrong_format_name(tmp_path):
 
 # ----------------------------------------------------------------------------- versions
 
-@pytest.mark.parametrize("version", [2, 99, -1, "1"])
+@pytest.mark.parametrize("version", [3, 99, -1, "1"])
 def test_unknown_version_refused_naming_it(tmp_path, version):
     p = _saved(tmp_path)
     _rewrite(p, lambda a, m: m.update(format_version=version))
     with pytest.raises(UnsupportedVersionError) as ei:
         load_specimen(p)
     msg = str(ei.value)
-    assert repr(version) in msg and "supported versions: [0, 1]" in msg
-    if version == 2:
+    assert repr(version) in msg and "supported versions: [0, 1, 2]" in msg
+    if version == 3:
         assert "newer" in msg
+
+
+def _as_version1(arrays, meta):
+    """Rewrite a version-2 archive as the version-1 writer made it (its names, its checksum)."""
+    for new, old in (("density_kg_m3", "density_kg_per_m3"), ("wall_young_Pa", "wall_E_Pa")):
+        if new in arrays:
+            arrays[old] = arrays.pop(new)
+            meta["arrays"][old] = meta["arrays"].pop(new)
+    meta["format_version"] = 1
+    meta["material"] = {"E_Pa": 1e8, "nu": 0.3, "mu_s": 0.5, "mu_d": 0.5, "restitution": 0.3, "r_k": 1.0,
+                        "mu_r": 0.35, "density_kg_per_m3": 2650.0, "wall_E_Pa": 1e9, "list": [1, 2.5]}
+    content = {"material": meta["material"], "provenance": meta["provenance"], "wall_names": meta["wall_names"]}
+    meta["checksum"]["hexdigest"] = specimen_io._checksum(arrays, content)
+
+
+@pytest.mark.parametrize("walls", [False, True])
+def test_version1_file_loads_under_the_new_names(tmp_path, walls):
+    """A file of the version-1 writer (density_kg_per_m3, wall_E_Pa, material E_Pa, nu, mu_s, mu_d,
+    r_k, mu_r, wall_E_Pa) loads with one spelling per quantity; saved again it is version 2."""
+    p = str(tmp_path / "v1.npz")
+    s = make_spec(walls=walls)
+    s.save(p)
+    _rewrite(p, _as_version1)
+    t = load_specimen(p)
+    assert t.provenance["format_migrations"] == ["1->2"]
+    assert t.material == {"young_Pa": 1e8, "poisson_nu": 0.3, "mu": 0.5, "restitution": 0.3, "stiffness_ratio": 1.0,
+                          "mu_rolling": 0.35, "density_kg_m3": 2650.0, "wall_young_Pa": 1e9, "list": [1, 2.5]}
+    assert t.density_kg_m3.tobytes() == s.density_kg_m3.tobytes()
+    assert [w["young_Pa"] for w in t.walls] == [w["young_Pa"] for w in s.walls]
+    q = str(tmp_path / "v2.npz")
+    t.save(q)
+    meta = specimen_io.read_meta(q)
+    assert meta["format_version"] == 2 and "density_kg_m3" in meta["arrays"] and "density_kg_per_m3" not in meta["arrays"]
+
+
+def test_material_names_read_both_write_new():
+    """The legacy names are renamed on construction; mu_static = mu_dynamic become one mu; two
+    spellings of one quantity with different values are refused, naming both."""
+    s = Specimen(positions_m=[[0.001, 0.002, 0.003]], radii_m=[0.0005], cell_H_m=np.eye(3) * 0.01,
+                 material={"E_Pa": 2e8, "mu_s": 0.4, "mu_d": 0.3, "r_k": 0.5})
+    assert s.material == {"young_Pa": 2e8, "mu_static": 0.4, "mu_dynamic": 0.3, "stiffness_ratio": 0.5}
+    assert specimen_io.friction(s.material) == (0.4, 0.3)
+    assert specimen_io.friction(specimen_io.canonical_material({"mu_s": 0.5, "mu_d": 0.5})) == (0.5, 0.5)
+    with pytest.raises(ValueError, match=r"'E_Pa' and 'young_Pa' name the same quantity"):
+        specimen_io.canonical_material({"young_Pa": 1e8, "E_Pa": 2e8})
+    w = Specimen(positions_m=[[0.001, 0.002, 0.003]], radii_m=[0.0005], cell_H_m=np.eye(3) * 0.01,
+                 periodic=(True, True, False), walls=[{"axis": 2, "position_m": 0.0, "E_Pa": 1e9}])
+    assert w.walls[0]["young_Pa"] == 1e9 and "E_Pa" not in w.walls[0]
 
 
 def test_version0_interchange_packing_migrates(tmp_path):
@@ -249,7 +297,7 @@ def test_version0_interchange_packing_migrates(tmp_path):
     assert s.positions_m.tobytes() == pos.tobytes() and s.radii_m.tobytes() == rad.tobytes()
     assert s.velocities_m_per_s.tobytes() == vel.tobytes()
     assert np.all(s.spins_rad_per_s == 0) and s.periodic == (True, True, True)
-    assert s.provenance["format_migrations"] == ["0->1"]
+    assert s.provenance["format_migrations"] == ["0->1", "1->2"]
     assert s.provenance["procedure"] == "legacy-interchange-v0"
     # saved again, it is a current-version file
     q = str(tmp_path / "upgraded.npz")
@@ -257,36 +305,36 @@ def test_version0_interchange_packing_migrates(tmp_path):
     assert specimen_io.read_meta(q)["format_version"] == specimen_io.FORMAT_VERSION
 
 
-def test_fabricated_v1_to_v2_upgrade_chain(tmp_path, monkeypatch):
-    """A future v2 reader must load v1 files through an explicit upgrade function."""
+def test_fabricated_v2_to_v3_upgrade_chain(tmp_path, monkeypatch):
+    """A future v3 reader must load v2 files through an explicit upgrade function."""
     p = _saved(tmp_path)
     calls = []
 
-    def up_1_to_2(arrays, meta):
-        calls.append(1)
+    def up_2_to_3(arrays, meta):
+        calls.append(2)
         meta = dict(meta)
-        meta["format_version"] = 2
-        meta["material"] = dict(meta["material"], added_in_v2=True)
+        meta["format_version"] = 3
+        meta["material"] = dict(meta["material"], added_in_v3=True)
         return arrays, meta
-    monkeypatch.setattr(specimen_io, "FORMAT_VERSION", 2)
-    monkeypatch.setitem(specimen_io.UPGRADERS, 1, up_1_to_2)
-    assert specimen_io.supported_versions() == (0, 1, 2)
+    monkeypatch.setattr(specimen_io, "FORMAT_VERSION", 3)
+    monkeypatch.setitem(specimen_io.UPGRADERS, 2, up_2_to_3)
+    assert specimen_io.supported_versions() == (0, 1, 2, 3)
     s = load_specimen(p)
-    assert calls == [1]
-    assert s.material["added_in_v2"] is True
-    assert s.provenance["format_migrations"] == ["1->2"]
-    # and a v0 file goes 0->1->2
+    assert calls == [2]
+    assert s.material["added_in_v3"] is True
+    assert s.provenance["format_migrations"] == ["2->3"]
+    # and a v0 file goes 0->1->2->3
     q = str(tmp_path / "v0.npz")
     np.savez(q, positions_m=np.zeros((1, 3)), radii_m=[1e-3], cell_H_m=np.eye(3))
-    assert load_specimen(q).provenance["format_migrations"] == ["0->1", "1->2"]
+    assert load_specimen(q).provenance["format_migrations"] == ["0->1", "1->2", "2->3"]
 
 
 def test_version_gap_is_refused(tmp_path, monkeypatch):
-    """Without an upgrade function for 1 -> 2, a v2 reader refuses v1 files."""
+    """Without an upgrade function for 2 -> 3, a v3 reader refuses v2 files."""
     p = _saved(tmp_path)
-    monkeypatch.setattr(specimen_io, "FORMAT_VERSION", 2)
-    assert specimen_io.supported_versions() == (2,)
-    with pytest.raises(UnsupportedVersionError, match="format_version 1 is not supported"):
+    monkeypatch.setattr(specimen_io, "FORMAT_VERSION", 3)
+    assert specimen_io.supported_versions() == (3,)
+    with pytest.raises(UnsupportedVersionError, match="format_version 2 is not supported"):
         load_specimen(p)
 
 
@@ -350,12 +398,14 @@ def test_save_replaces_file_and_sets_normal_permissions(tmp_path):
     ({"cell_H_m": [[1, 1, 0], [1, 1, 0], [0, 0, 1]]}, "cell_H_m"),
     ({"cell_H_m": np.diag([1.0, 1.0, -1.0])}, "cell_H_m"),
     ({"velocities_m_per_s": [[0, 0, 0]]}, "velocities_m_per_s"),
-    ({"density_kg_per_m3": [2650, -1]}, "density_kg_per_m3"),
+    ({"density_kg_m3": [2650, -1]}, "density_kg_m3"),
     ({"periodic": (True, True)}, "periodic"),
     ({"walls": [{"axis": 2, "position_m": 0.0}]}, "walls[0]['axis']"),  # periodic on z
     ({"periodic": (True, True, False), "walls": [{"axis": 3, "position_m": 0.0}]}, "walls[0]['axis']"),
-    ({"periodic": (True, True, False), "walls": [{"axis": 2, "position_m": 0.0, "E_Pa": -1}]}, "walls[0]['E_Pa']"),
+    ({"periodic": (True, True, False), "walls": [{"axis": 2, "position_m": 0.0, "young_Pa": -1}]}, "walls[0]['young_Pa']"),
+    ({"periodic": (True, True, False), "walls": [{"axis": 2, "position_m": 0.0, "E_Pa": -1}]}, "walls[0]['young_Pa']"),
     ({"periodic": (True, True, False), "walls": [{"axis": 2, "position_m": 0.0, "colour": 1}]}, "walls[0]"),
+    ({"material": {"young_Pa": float("nan")}}, "material"),
     ({"material": {"E_Pa": float("nan")}}, "material"),
     ({"provenance": {"procedure": ""}}, "provenance['procedure']"),
     ({"contacts": {"i": [0], "j": [5]}}, "contacts.j"),
@@ -487,7 +537,7 @@ def test_vtk_export_reparse(tmp_path, binary):
     assert np.array_equal(r["point_data"]["radius"], s.radii_m)
     assert np.array_equal(r["point_data"]["velocity"], s.velocities_m_per_s)
     assert np.array_equal(r["point_data"]["spin"], s.spins_rad_per_s)
-    assert np.array_equal(r["point_data"]["density"], s.density_kg_per_m3)
+    assert np.array_equal(r["point_data"]["density"], s.density_kg_m3)
     assert np.array_equal(r["point_data"]["id"], np.arange(50))
     assert np.array_equal(r["vertices"], np.column_stack([np.ones(50), np.arange(50)]))
     c = vtk_export.read_legacy_vtk(p2)

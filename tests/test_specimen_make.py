@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from studies import specimen as S
+from studies.specimen import SpecimenCache
 from studies.specimen_io import SpecimenFileError, load_specimen
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -25,17 +26,16 @@ E_TARGET = 0.79
 
 @pytest.fixture(scope="module")
 def cache(tmp_path_factory):
+    """A cache of its own: specimens in DIR/results, trials in DIR/trials and DIR/states (the
+    folders STUDIES_SPECIMEN_CACHE=DIR gives the command line)."""
     d = tmp_path_factory.mktemp("specimen_cache")
-    old = S.TRIAL_LOG_DIR, S.TRIAL_STATE_DIR, S.RESULTS_DIR
-    S.TRIAL_LOG_DIR, S.TRIAL_STATE_DIR, S.RESULTS_DIR = d / "trials", d / "states", d / "results"
-    yield d
-    S.TRIAL_LOG_DIR, S.TRIAL_STATE_DIR, S.RESULTS_DIR = old
+    return SpecimenCache(d / "results", d / "trials", d / "states")
 
 
 @pytest.fixture(scope="module")
 def built(cache, tmp_path_factory):
     out = tmp_path_factory.mktemp("specimen") / "c1_e0.79_n300.npz"
-    rep = S.build(1, E_TARGET, N, out, report=str(out.with_suffix(".report.json")), seed=0, quiet=True)
+    rep = S.build(1, E_TARGET, N, out, report=str(out.with_suffix(".report.json")), seed=0, quiet=True, cache=cache)
     return out, rep
 
 
@@ -77,8 +77,9 @@ def _run_and_snapshot(sim):
                                                      "stress_Pa", "cell_H_m")}
 
 
-def test_format_round_trip_exact_engine_state(built, tmp_path):
-    sim0, info = S.make_specimen(1, E_TARGET, n=N, seed=0)  # from the trial cache: no new run
+def test_format_round_trip_exact_engine_state(built, cache, tmp_path):
+    sim0, info = S.make_specimen(1, E_TARGET, n=N, seed=0, cache=cache)  # from the trial cache: no new run
+    assert info["new_trials"] == []
     path = tmp_path / "resume.npz"
     S.save_simulation(sim0, path, info["campaign"], parameters={"campaign": 1, "e_target": E_TARGET}, seed=0)
     spec = load_specimen(str(path))
@@ -161,13 +162,13 @@ def test_search_and_refusals_on_synthetic_curve():
 
 def test_quick_refusal_names_measured_range(cache):
     with pytest.raises(S.TargetUnreachable, match=r"denser than the frictionless jamming limit.*0\.566"):
-        S.make_specimen(1, 0.50, n=N)
+        S.make_specimen(1, 0.50, n=N, cache=cache)
     with pytest.raises(S.TargetUnreachable, match=r"looser.*0\.81"):
-        S.make_specimen(1, 0.95, n=N)
+        S.make_specimen(1, 0.95, n=N, cache=cache)
 
 
 def test_cli_quick_and_vtk(built, cache, tmp_path):
-    env = dict(os.environ, STUDIES_SPECIMEN_CACHE=str(cache))
+    env = dict(os.environ, STUDIES_SPECIMEN_CACHE=str(cache.trial_logs.parent))
     out, rep = tmp_path / "cli.npz", tmp_path / "cli.json"
     r = subprocess.run([PY, "-m", "studies.specimen", "--campaign", "1", "--e", str(E_TARGET), "--n", str(N),
                         "--out", str(out), "--report", str(rep), "--seed", "0", "--quiet"],
@@ -185,11 +186,11 @@ def test_cli_quick_and_vtk(built, cache, tmp_path):
     from studies.vtk_export import read_legacy_vtk
     v = read_legacy_vtk(str(tmp_path / "v_spheres.vtk"))
     assert len(v["points"]) == N
-    # quick_specimen: made on first use under RESULTS_DIR/quick, then returned without a rebuild
-    p = S.quick_specimen(1, E_TARGET, n=N, seed=0)
-    assert p.parent == S.RESULTS_DIR / "quick" and p.is_file()
+    # quick_specimen: made on first use under <cache>/quick, then returned without a rebuild
+    p = S.quick_specimen(1, E_TARGET, n=N, seed=0, cache=cache)
+    assert p.parent == cache.specimens / "quick" and p.is_file()
     mtime = p.stat().st_mtime_ns
-    assert S.quick_specimen(1, E_TARGET, n=N, seed=0) == p and p.stat().st_mtime_ns == mtime
+    assert S.quick_specimen(1, E_TARGET, n=N, seed=0, cache=cache) == p and p.stat().st_mtime_ns == mtime
 
 
 @pytest.mark.skipif(shutil.which("yade") is None, reason="YADE (yade executable) is not installed")

@@ -103,16 +103,16 @@ SCRIPT_C = textwrap.dedent(r"""
              dict(axis=2, sense=-1, position_m=0.01, E_Pa=1e11)]
     s = Specimen(positions_m=rng.random((n, 3)) * 0.008 + 0.001, radii_m=np.full(n, 4e-4),
                  cell_H_m=np.eye(3) * 0.01, periodic=(False, False, False), walls=walls,
-                 density_kg_per_m3=np.linspace(2600, 2700, n),
-                 material=dict(E_Pa=1e9, r_k=1.0, mu_s=0.5, density_kg_per_m3=2650.0))
+                 density_kg_m3=np.linspace(2600, 2700, n),
+                 material=dict(E_Pa=1e9, r_k=1.0, mu_s=0.5, density_kg_per_m3=2650.0))  # version-1 names, read too
     info = specimen_to_yade(s)
     res = {{"periodic": bool(O.periodic), "n_bodies": len(O.bodies), "wall_ids": info["wall_ids"],
            "young": O.bodies[0].material.young, "poisson": O.bodies[0].material.poisson,
            "wall_young": O.bodies[info["wall_ids"][0]].material.young}}
     back = specimen_from_yade(O)
     res["pos_equal"] = bool(np.array_equal(back.positions_m, s.positions_m))
-    res["density_maxrel"] = float(np.max(np.abs(back.density_kg_per_m3 / s.density_kg_per_m3 - 1)))
-    res["walls"] = [[w["axis"], w["sense"], w["position_m"], list(w["velocity_m_per_s"]), w["E_Pa"]] for w in back.walls]
+    res["density_maxrel"] = float(np.max(np.abs(back.density_kg_m3 / s.density_kg_m3 - 1)))
+    res["walls"] = [[w["axis"], w["sense"], w["position_m"], list(w["velocity_m_per_s"]), w["young_Pa"]] for w in back.walls]
     res["H_diag"] = np.diag(back.cell_H_m).tolist()
     res["stress_is_none"] = back.stress_Pa is None
     mixed = Specimen(positions_m=[[0.005] * 3], radii_m=[4e-4], cell_H_m=np.eye(3) * 0.01,
@@ -169,7 +169,7 @@ def test_yade_packing_read_back(roundtrip):
     assert a.provenance["procedure"] == "test-makeCloud" and a.provenance["seed"] == 5
     assert a.provenance["engine_version"].startswith("YADE")
     assert a.material["yade_material_class"] == "FrictMat"
-    assert a.density_kg_per_m3 is None  # uniform: material density only
+    assert a.density_kg_m3 is None  # uniform: material density only
 
 
 @pytest.mark.parametrize("name", ["B_direct", "B_yade_gz", "B_xml"])
@@ -187,9 +187,9 @@ def test_yade_save_reload_round_trip(roundtrip, name):
     assert b.periodic == (True, True, True)
     if name != "B_direct":
         assert np.array_equal(np.load(str(roundtrip / f"{name}_hsize.npy")), a.cell_H_m)
-    for k in ("E_Pa", "r_k", "density_kg_per_m3"):
+    for k in ("young_Pa", "stiffness_ratio", "density_kg_m3"):
         assert b.material[k] == pytest.approx(a.material[k], rel=1e-12)
-    assert b.material["mu_s"] == pytest.approx(a.material["mu_s"], rel=1e-12)
+    assert b.material["mu"] == pytest.approx(a.material["mu"], rel=1e-12)
 
 
 def test_yade_walls_and_mixed_cells(tmp_path):

@@ -1,0 +1,219 @@
+"""Campaign 1's command line, the same in every entry mode: /usr/bin/python3 studies/sh.py
+(love.py, rayleigh.py), yade [-n -x] studies/rayleigh.py, and yade-batch with a table
+(studies/tables/campaign1.table), whose row gives the options. Refused options exit with
+status 2 and a one-line message naming the parameter and the allowed range."""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from studies import REPO_ROOT as ROOT
+from studies.campaign1.config import CAMPAIGN as C
+from studies.campaign1.config import FAMILIES, SPECIMEN_SEED, run_config
+from studies.campaign1.outputs import update_rnde
+from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
+from studies.campaign1.run import run_path
+
+
+def in_yade():
+    """True inside YADE's interpreter (yade -x, yade-batch): the yade module is loaded and
+    the builtin O exists. From plain python, yade is not imported here."""
+    import builtins
+    return "yade" in sys.modules and hasattr(builtins, "O")
+
+
+def build_parser(family=None):
+    prog = {"sh": "studies/sh.py", "love": "studies/love.py", "rayleigh": "studies/rayleigh.py"}.get(family,
+                                                                                                   "campaign1")
+    ap = argparse.ArgumentParser(prog=prog, description="Campaign 1: liquefaction under SH-, Love- and "
+                                 "Rayleigh-wave strain paths (thesis ch. 4). Quick mode by default.")
+    m = ap.add_mutually_exclusive_group()
+    m.add_argument("--quick", dest="mode", action="store_const", const="quick", help="small specimen, scaled "
+                   "frequency (default)")
+    m.add_argument("--reference", dest="mode", action="store_const", const="reference",
+                   help="thesis specimen size (16,672 / 17,053 particles), 5 Hz, output every 0.002 s")
+    ap.set_defaults(mode="quick")
+    ap.add_argument("--paths", nargs="+", metavar="NAME", help="any of " + ", ".join(PATH_KEYS))
+    if family in (None, "rayleigh"):
+        ap.add_argument("--rsn", nargs="+", type=float, metavar="RSN", help="Rayleigh paths by RSN "
+                        "(default 0 0.25 1 4 for rayleigh.py)")
+    if family in (None, "love"):
+        ap.add_argument("--ar", nargs="+", type=float, metavar="AR", help="Love paths by AR (default 0.25 1 4)")
+    ap.add_argument("--e", nargs="+", type=float, default=[0.79], metavar="E",
+                    help="void ratios (default 0.79): each selects the campaign-1 specimen at that e (within "
+                         "0.005; results/specimens/quick/c1_e<e>_n<N>_s<seed>.npz or thesis/c1_e<e>_n<N>.npz, "
+                         "made on first use by studies.specimen); with --specimen only labels (a warning if the "
+                         "file's e differs by > 0.005)")
+    ap.add_argument("--frequency", type=float, default=None, help="Hz (default: 5 in reference mode; in quick "
+                    "mode the largest multiple of 10 Hz with I < 1e-3 at 100 kPa for every path)")
+    ap.add_argument("--cycles", type=float, default=None, help="max number of cycles (default 50 quick, 200 "
+                    "reference)")
+    ap.add_argument("--out", default=None, help="output root; each path writes OUT/<path>_e<e>/ "
+                    "(default results/campaign1/<mode>)")
+    ap.add_argument("--seed", type=int, default=SPECIMEN_SEED, help=f"specimen seed (default {SPECIMEN_SEED})")
+    ap.add_argument("--threads", type=int, default=1, help="engine OpenMP threads (default 1)")
+    ap.add_argument("--n", type=int, default=None, help="particles of the target-e specimen (default 2000 quick; "
+                    "reference: 16672 at e = 0.79, 17053 at e = 0.75)")
+    ap.add_argument("--specimen", default=None, help="run this dem-specimen file (any e) instead of the target-e "
+                    "specimen; its exact engine state is used when its sidecar is there")
+    ap.add_argument("--cache", default=None, help="specimen folder (default results/specimens): specimens in "
+                    "DIR/quick, DIR/reference; another folder also keeps the search trials (DIR/trials, "
+                    "DIR/states)")
+    ap.add_argument("--outputs-per-cycle", type=float, default=None, help="quick mode (default 48)")
+    ap.add_argument("--output-interval", type=float, default=None, help="seconds (reference default 0.002)")
+    ap.add_argument("--ramp-cycles", type=float, default=RAMP_CYCLES, help="amplitude ramp (default 10)")
+    ap.add_argument("--gamma-sh", type=float, default=GAMMA_SH, help="SH shear amplitude setting the equal-"
+                    "eps*_eqv amplitudes (default 0.01)")
+    ap.add_argument("--liquefaction-kPa", type=float, default=LIQUEFACTION_P_PA / 1e3,
+                    help="stop when p' falls below this (default 1e-3 kPa)")
+    ap.add_argument("--max-time", type=float, default=None, help="max simulated time (s)")
+    ap.add_argument("--max-wall", type=float, default=None, help="wall-clock limit (s) per path; stops with a "
+                    "checkpoint, a rerun resumes")
+    ap.add_argument("--checkpoint-every", type=float, default=None, help="cycles between checkpoints (default 2)")
+    r = ap.add_mutually_exclusive_group()
+    r.add_argument("--resume", action="store_true", help="require a checkpoint and resume from it (a "
+                   "checkpoint in OUT is used automatically anyway)")
+    r.add_argument("--fresh", action="store_true", help="ignore and replace an existing checkpoint")
+    ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--quiet", action="store_true")
+    return ap
+
+
+def resolve_paths(args, family=None):
+    names = []
+    if getattr(args, "paths", None):
+        names += [canonical_path(p) for p in args.paths]
+    if getattr(args, "rsn", None):
+        names += [canonical_path(f"Rayleigh_RSN{x:g}") for x in args.rsn]
+    if getattr(args, "ar", None):
+        names += [canonical_path(f"Love_AR{x:g}") for x in args.ar]
+    if not names:
+        names = list(FAMILIES[family]) if family else list(PATH_KEYS)
+    seen = []
+    for n in names:
+        if n not in seen:
+            seen.append(n)
+    return seen
+
+
+def configs_from_args(args, family=None):
+    keys = resolve_paths(args, family)
+    cfgs = []
+    for e in args.e:
+        for k in keys:
+            cfgs.append(run_config(
+                k, e, args.mode, frequency_hz=args.frequency, cycles=args.cycles, n=args.n, seed=args.seed,
+                threads=args.threads, gamma_sh=args.gamma_sh, ramp_cycles=args.ramp_cycles,
+                liquefaction_p_Pa=args.liquefaction_kPa * 1e3, outputs_per_cycle=args.outputs_per_cycle,
+                output_interval_s=args.output_interval, checkpoint_every=args.checkpoint_every,
+                max_time_s=args.max_time, max_wall_s=args.max_wall, cache_dir=args.cache, specimen=args.specimen))
+    return cfgs
+
+
+def _yade_table_argv():
+    """Parameters of a yade-batch job (utils.readParamsFromTable, yade.params.table) as CLI
+    options. Without a table (YADE_BATCH unset) the defaults are inert and the script's own
+    command line is used."""
+    from yade import utils
+    utils.readParamsFromTable(noTableOk=True, path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0,
+                              out="", seed=SPECIMEN_SEED, threads=1, n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0,
+                              cache="", specimen="")
+    from yade.params import table
+    if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
+        return None
+    argv = ["--" + table.mode, "--e", repr(float(table.e)), "--seed", str(int(table.seed)),
+            "--threads", str(int(table.threads)), "--ramp-cycles", repr(float(table.ramp_cycles))]
+    if table.path:
+        argv += ["--paths", str(table.path)]
+    if table.cycles:
+        argv += ["--cycles", repr(float(table.cycles))]
+    if table.frequency:
+        argv += ["--frequency", repr(float(table.frequency))]
+    if table.out:
+        argv += ["--out", str(table.out)]
+    if table.n:
+        argv += ["--n", str(int(table.n))]
+    if table.max_wall:
+        argv += ["--max-wall", repr(float(table.max_wall))]
+    if table.cache:
+        argv += ["--cache", str(table.cache)]
+    if table.specimen:
+        argv += ["--specimen", str(table.specimen)]
+    return argv
+
+
+def _yade_bridge():
+    """A callable that writes the engine state into the YADE scene after each output
+    (engine_ext.yade_bridge.to_yade), or None when the bridge is not importable. The first
+    call fills an empty scene: periodic cell and one sphere per particle (FrictMat with the
+    campaign's E, r_k as YADE's poisson, mu, rho), so the viewer and exporters see the run."""
+    try:
+        from engine_ext import yade_bridge
+        to_yade = yade_bridge.to_yade
+    except Exception:
+        return None
+    import builtins
+    O = builtins.O
+    ids = []
+
+    def push(sim):
+        if not ids:
+            from yade import FrictMat, Matrix3, utils
+            O.periodic = True
+            O.cell.hSize = Matrix3(*np.asarray(sim.cell_H_m).ravel())
+            mat = O.materials.append(FrictMat(young=C.young_Pa, poisson=C.stiffness_ratio,
+                                              frictionAngle=math.atan(C.mu), density=C.density_kg_m3))
+            x, r = np.asarray(sim.positions_m), np.asarray(sim.radii_m)
+            ids.extend(O.bodies.append([utils.sphere(tuple(x[k]), float(r[k]), material=mat)
+                                        for k in range(len(r))]))
+        to_yade(sim, O, ids)
+    return push
+
+
+def run_script(family):
+    """Entry of studies/sh.py, love.py and rayleigh.py: refused options exit with status 2 and
+    the message with the numbers."""
+    try:
+        main(family=family)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        sys.exit(2)
+
+
+def main(argv=None, family=None):
+    yade_mode = in_yade()
+    if argv is None:
+        argv = sys.argv[1:]
+        if yade_mode:
+            t = _yade_table_argv()
+            if t is not None:
+                argv = t
+    args = build_parser(family).parse_args(argv)
+    cfgs = configs_from_args(args, family)     # refuses bad options before any work
+    out = Path(args.out) if args.out else ROOT / "results" / "campaign1" / args.mode
+    sc = cfgs[0]["frequency_scaling"]
+    if sc is not None and not args.quiet:
+        print(f"[campaign1] quick mode: frequency {sc['frequency_hz']:g} Hz = {sc['scale_vs_thesis']:g} x the "
+              f"thesis's 5 Hz. Rule: {sc['rule']}. Limiting path {sc['limiting_path']}: f_max = "
+              f"{sc['f_max_hz']:.4g} Hz; at {sc['frequency_hz']:g} Hz peak shear rate "
+              f"{sc['peak_shear_rate_per_s']:.4g} 1/s, I = {sc['I_at_100kPa']:.3e} at p' = 100 kPa.", flush=True)
+    bridge = _yade_bridge() if yade_mode else None
+    if yade_mode and bridge is None and not args.quiet:
+        print("[yade] engine_ext.yade_bridge.to_yade not available: O.bodies/O.cell are not updated", flush=True)
+    resume = "always" if args.resume else ("never" if args.fresh else "auto")
+    results = []
+    for cfg in cfgs:
+        results.append(run_path(cfg, out, resume=resume, figures=not args.no_figures, quiet=args.quiet,
+                                bridge=bridge))
+    update_rnde(out)
+    if yade_mode:
+        from yade import utils
+        utils.waitIfBatch()
+    return results
+
+

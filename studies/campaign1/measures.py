@@ -1,0 +1,167 @@
+"""Campaign 1's measures: the time-series columns (unit and meaning each), one output row,
+the contact-normal roses and the phase-transformation tracker. Compression-positive."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from studies.campaign1.config import CAMPAIGN as C
+from studies.runner import Column, column_index
+
+# rose snapshots: cycle positions (0 = before loading; 0.25..1 = 1st cycle, 10.25..11 = 11th)
+ROSE_CYCLES = (0.0, 0.25, 0.5, 0.75, 1.0, 10.25, 10.5, 10.75, 11.0)
+ROSE_PLANES = {"xy": (0, 1), "yz": (1, 2), "zx": (2, 0)}
+ROSE_BIN_DEG = 10.0
+
+COLUMNS = [Column(*c) for c in (
+    ("t_s", "s", "time since the start of the strain path"),
+    ("cycle", "-", "(t - t0) * f"),
+    ("step", "-", "engine step count since the start of the path"),
+    ("sxx_kPa", "kPa", "sigma_xx (compression-positive)"),
+    ("syy_kPa", "kPa", "sigma_yy"),
+    ("szz_kPa", "kPa", "sigma_zz (vertical)"),
+    ("sxy_kPa", "kPa", "tau_xy (symmetric part of the Love-Weber stress, compression-positive sign)"),
+    ("syz_kPa", "kPa", "tau_yz"),
+    ("szx_kPa", "kPa", "tau_zx"),
+    ("p_kPa", "kPa", "p' = tr(sigma)/3"),
+    ("q_kPa", "kPa", "q = sigma_1 - sigma_3 (principal stress difference)"),
+    ("sv_minus_sh_kPa", "kPa", "sigma_v - sigma_h = sigma_zz - (sigma_xx + sigma_yy)/2"),
+    ("K0", "-", "(sigma_xx + sigma_yy) / (2 sigma_zz)"),
+    ("ESRR", "-", "1 - p'/p'0 (Eq. 4.19)"),
+    ("von_mises_kPa", "kPa", "Eq. 4.21"),
+    ("exx", "-", "eps_x = -ln F[0,0] (compression-positive)"),
+    ("eyy", "-", "eps_y = -ln F[1,1]"),
+    ("ezz", "-", "eps_z = -ln F[2,2]"),
+    ("gxy", "-", "gamma_xy = F[1,0] (u_y along x)"),
+    ("gyz", "-", "gamma_yz = F[1,2] (u_y along z)"),
+    ("gzx", "-", "gamma_zx = F[0,2] (u_x along z)"),
+    ("eps_eqv", "-", "accumulated equivalent strain eps*_eqv (Eq. 4.18, engine accumulator)"),
+    ("W_Pa", "J/m3", "W = int sigma':d eps (Eq. 2.2, trapezoidal, engine accumulator)"),
+    ("NDE", "-", "W / p'0"),
+    ("Z", "-", "coordination number 2Nc/Np (Eq. 2.6)"),
+    ("Zm", "-", "mechanical coordination number (Eq. 4.22)"),
+    ("N0_frac", "-", "share of particles with no contact"),
+    ("N1_frac", "-", "share of particles with one contact"),
+    ("f_s", "-", "share of sliding contacts"),
+    ("f_r", "-", "share of contacts at the rolling limit"),
+    ("Phi_d", "-", "deviator fabric (Eq. 2.10)"),
+    ("Phi1", "-", "major principal value of the fabric Phi_ij = <n_i n_j> (Eq. 2.8)"),
+    ("Phi2", "-", "intermediate principal fabric value"),
+    ("Phi3", "-", "minor principal fabric value"),
+    ("I", "-", "inertial number gamma_dot d sqrt(rho/p') (Eq. 3.32), gamma_dot = D1 - D3 of the cell"),
+    ("mean_overlap", "-", "mean s_n/d over force-carrying contacts"),
+    ("max_overlap", "-", "max s_n/d"),
+    ("n_contacts", "-", "force-carrying contacts"),
+)]
+COLUMN_NAMES = [c.name for c in COLUMNS]
+COL = column_index(COLUMNS)
+
+
+def principal_values_desc(M):
+    return np.sort(np.linalg.eigvalsh(0.5 * (M + M.T)))[::-1]
+
+
+def deviator_fabric(phi):
+    a, b, c = phi
+    return math.sqrt(((a - b) ** 2 + (b - c) ** 2 + (c - a) ** 2) / 2.0)
+
+
+def von_mises(s):
+    return math.sqrt(0.5 * ((s[0, 0] - s[1, 1]) ** 2 + (s[1, 1] - s[2, 2]) ** 2 + (s[2, 2] - s[0, 0]) ** 2
+                            + 6.0 * (s[0, 1] ** 2 + s[1, 2] ** 2 + s[2, 0] ** 2)))
+
+
+def shear_rate_of(L):
+    w = np.linalg.eigvalsh(0.5 * (L + L.T))
+    return float(w[-1] - w[0])
+
+
+def measure_row(sim, H0_inv, p0_Pa, frequency_hz):
+    s = np.asarray(sim.stress_Pa())
+    s = 0.5 * (s + s.T)
+    p = float(np.trace(s) / 3.0)
+    sp = principal_values_desc(s)
+    cs = sim.contact_stats()
+    phi = principal_values_desc(np.asarray(cs["fabric"]))
+    F = np.asarray(sim.cell_H_m) @ H0_inv
+    acc = sim.accumulators()
+    n = float(cs["n_particles"])
+    rate = shear_rate_of(np.asarray(sim.velocity_gradient_per_s))
+    I = rate * C.diameter_m * math.sqrt(C.density_kg_m3 / p) if p > 0 else float("inf")   # Eq. 3.32
+    t = float(sim.time_s)
+    row = [t, t * frequency_hz, float(sim.step_count),
+           s[0, 0] / 1e3, s[1, 1] / 1e3, s[2, 2] / 1e3, s[0, 1] / 1e3, s[1, 2] / 1e3, s[2, 0] / 1e3,
+           p / 1e3, (sp[0] - sp[2]) / 1e3, (s[2, 2] - 0.5 * (s[0, 0] + s[1, 1])) / 1e3,
+           (s[0, 0] + s[1, 1]) / (2 * s[2, 2]) if s[2, 2] != 0 else float("nan"),
+           1.0 - p / p0_Pa, von_mises(s) / 1e3,
+           0.0 - math.log(F[0, 0]), 0.0 - math.log(F[1, 1]), 0.0 - math.log(F[2, 2]), F[1, 0], F[1, 2], F[0, 2],
+           float(acc["eqv_strain"]), float(acc["work_per_volume_Pa"]), float(acc["work_per_volume_Pa"]) / p0_Pa,
+           float(cs["Z"]), float(cs["Zm"]), cs["n0"] / n, cs["n1"] / n,
+           float(cs["sliding_fraction"]), float(cs["rolling_limit_fraction"]),
+           deviator_fabric(phi) if cs["n_contacts"] else 0.0, phi[0], phi[1], phi[2], I,
+           float(cs["mean_overlap_ratio"]), float(cs["max_overlap_ratio"]), float(cs["n_contacts"])]
+    return row
+
+
+def rose_data(sim):
+    """Contact normals projected on the xy, yz and zx planes, 10-degree bins over [0, 180)
+    (a normal n and -n are the same contact direction): per bin the share of contacts and
+    the mean projected normal force |F_n| * |n_proj| (N). Plane 'xy': angle from +x towards
+    +y; 'yz': from +y towards +z; 'zx': from +z towards +x."""
+    c = sim.contacts()
+    n = np.asarray(c["normal"]).reshape(-1, 3)
+    fn = np.asarray(c["normal_force_N"]).reshape(-1)
+    nb = int(round(180.0 / ROSE_BIN_DEG))
+    out = {"n_contacts": int(len(fn)), "bin_edges_deg": [ROSE_BIN_DEG * k for k in range(nb + 1)]}
+    for name, (a, b) in ROSE_PLANES.items():
+        u, v = n[:, a], n[:, b]
+        ang = np.degrees(np.arctan2(v, u)) % 180.0
+        proj = np.hypot(u, v)
+        idx = np.minimum((ang // ROSE_BIN_DEG).astype(int), nb - 1)
+        cnt = np.bincount(idx, minlength=nb).astype(float)
+        fsum = np.bincount(idx, weights=fn * proj, minlength=nb)
+        out[name] = {"share": (cnt / max(len(fn), 1)).tolist(),
+                     "mean_projected_normal_force_N": np.where(cnt > 0, fsum / np.maximum(cnt, 1), 0.0).tolist()}
+    return out
+
+
+class PTTracker:
+    """Phase transformation (operational definition, documented in the README): the first
+    output, with ESRR > 0.1, at which p' has risen by more than 1 % of p'0 over the last
+    eighth of a cycle while q/p' also rose (undrained dilative turn). Until then the
+    running maximum of I is 'max_inertial_number' (before PT)."""
+
+    def __init__(self, outputs_per_cycle):
+        self.window = max(1, int(round(outputs_per_cycle / 8.0)))
+        self.pt_index = None
+        self.max_I_before = 0.0
+        self.max_I_all = 0.0
+
+    def update(self, rows, k, p0_kPa, liquefaction_kPa):
+        r = rows[k]
+        I = r[COL["I"]]
+        if r[COL["p_kPa"]] > liquefaction_kPa and math.isfinite(I):
+            self.max_I_all = max(self.max_I_all, I)
+            if self.pt_index is None:
+                self.max_I_before = max(self.max_I_before, I)
+        if self.pt_index is None and k >= self.window:
+            a = rows[k - self.window]
+            pa, pb = a[COL["p_kPa"]], r[COL["p_kPa"]]
+            if r[COL["ESRR"]] > 0.1 and pb - pa > 0.01 * p0_kPa and pa > 0 and pb > 0 \
+                    and r[COL["q_kPa"]] / pb > a[COL["q_kPa"]] / pa:
+                self.pt_index = k
+
+    def to_json(self):
+        return dict(window=self.window, pt_index=self.pt_index, max_I_before=self.max_I_before,
+                    max_I_all=self.max_I_all)
+
+    @classmethod
+    def from_json(cls, d, outputs_per_cycle):
+        t = cls(outputs_per_cycle)
+        t.window, t.pt_index = d["window"], d["pt_index"]
+        t.max_I_before, t.max_I_all = d["max_I_before"], d["max_I_all"]
+        return t
+
+
+

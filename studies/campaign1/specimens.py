@@ -1,0 +1,175 @@
+"""The specimen a campaign-1 run starts from, and the engine simulation of its cyclic stage.
+
+A target-e specimen (K0-consolidated to p' = 100 kPa at the requested void ratio, within
+0.005) is looked up in a SpecimenCache and made there on first use (studies.specimen); a
+--specimen FILE is used as given. The cyclic stage starts from the specimen's exact engine
+state (its sidecar) or, for a file without one, from its contact table
+(studies.history_transfer)."""
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+import engine_ext as ee
+
+from studies import specimen as S
+from studies import specimen_io
+from studies.campaign1.config import CAMPAIGN, E_TOLERANCE, QUICK, REFERENCE_N, SPECIMEN_SEED, STEPS_PER_CYCLE_N
+from studies.history_transfer import state_with_history
+from studies.specimen.cache import SpecimenCache
+
+
+def log(msg, quiet=False):
+    if not quiet:
+        print(msg, flush=True)
+
+
+def specimen_void_ratio(spec):
+    return float(spec.summary()["void_ratio"])
+
+
+def target_specimen_file(cache: SpecimenCache, mode, e, n, seed):
+    """Where the target-e specimen lives. Quick mode: <cache>/quick/c1_e<e:.3f>_n<N>_s<seed>.npz
+    (with the default cache the file of studies.specimen.quick_specimen(1, e, n, seed)).
+    Reference mode: <cache>/thesis/c1_e<e:g>_n<N>.npz (seed 0; _s<seed> appended otherwise),
+    the names of the thesis-size specimens in results/specimens/README.md."""
+    if mode == "quick":
+        return cache.quick_path(1, e, n, seed)
+    tail = "" if int(seed) == 0 else f"_s{int(seed)}"
+    return cache.specimens / "thesis" / f"c1_e{float(e):g}_n{int(n)}{tail}.npz"
+
+
+def check_target_specimen(path, e, n, seed=None):
+    """(Specimen, exact engine state, None) if `path` is a usable campaign-1 specimen at e
+    (|e_specimen - e| <= 0.005, n particles, the seed if given, made by the current procedure
+    version and the current engine_ext build, with a verified engine-state sidecar);
+    (None, None, reason) if not."""
+    p = Path(path)
+    if not p.is_file():
+        return None, None, "not made yet"
+    try:
+        spec = specimen_io.load_specimen(str(p))
+    except specimen_io.SpecimenFileError as exc:
+        return None, None, f"unreadable ({exc})"
+    prov = spec.provenance or {}
+    prm = prov.get("parameters") or {}
+    if prm.get("procedure_version") != S.PROCEDURE_VERSION or int(prm.get("campaign", 0)) != 1 or prm.get("poly"):
+        return None, None, (f"made by another procedure (campaign {prm.get('campaign')}, version "
+                            f"{prm.get('procedure_version')}, current {S.PROCEDURE_VERSION})")
+    if prm.get("engine_build") != S.engine_fingerprint():
+        return None, None, (f"made by another engine build ({prm.get('engine_build')}; current "
+                            f"{S.engine_fingerprint()})")
+    if len(spec.radii_m) != int(n):
+        return None, None, f"{len(spec.radii_m)} particles, not {n}"
+    if seed is not None and prov.get("seed") != int(seed):
+        return None, None, f"seed {prov.get('seed')}, not {seed}"
+    e_spec = specimen_void_ratio(spec)
+    if abs(e_spec - float(e)) > E_TOLERANCE:
+        return None, None, f"e = {e_spec:.4f} is not within {E_TOLERANCE} of {float(e):g}"
+    try:
+        state = S.exact_state(p, spec)
+    except S.EngineStateError as exc:
+        return None, None, f"engine-state sidecar unusable ({exc})"
+    return spec, state, None
+
+
+class FileLock:
+    """Exclusive advisory lock (fcntl.flock) on a lock file, released on exit."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __enter__(self):
+        self.fh = open(self.path, "a")
+        fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX)
+        return self
+
+    def __exit__(self, *exc):
+        fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
+        self.fh.close()
+        return False
+
+
+def _lock_path(p):
+    h = hashlib.sha256(str(Path(p).resolve()).encode()).hexdigest()[:16]
+    return Path(tempfile.gettempdir()) / f"campaign1_specimen_{h}.lock"
+
+
+def target_specimen(e, mode="quick", n=None, seed=SPECIMEN_SEED, cache=None, threads=1, quiet=False):
+    """(path, Specimen, exact engine state) of the campaign-1 specimen at void ratio e (within 0.005)
+    in `cache` (a SpecimenCache; default SpecimenCache.default()): reused when
+    check_target_specimen accepts it, otherwise made (studies.specimen.build: K0 compaction
+    with the compaction friction searched for e, hold at the study friction; its trials in the
+    same cache) and saved with its sidecar. Quick mode: 2000 particles; reference mode: the
+    thesis's size (16,672 at e = 0.79, 17,053 at e = 0.75). Builds are serialised by a lock
+    file, since yade-batch starts jobs at once; a target outside the reachable range raises
+    studies.specimen.TargetUnreachable (a ValueError with the measured range)."""
+    cache = cache or SpecimenCache.default()
+    if n is None:
+        n = QUICK["n_particles"] if mode == "quick" else REFERENCE_N[min(REFERENCE_N, key=lambda x: abs(x - e))]
+    p = target_specimen_file(cache, mode, e, n, seed)
+    spec, state, why = check_target_specimen(p, e, n, seed)
+    if spec is not None:
+        return p, spec, state
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(_lock_path(p)):
+        spec, state, why = check_target_specimen(p, e, n, seed)   # another job may have made it meanwhile
+        if spec is not None:
+            return p, spec, state
+        log(f"[specimen] {p}: {why}; making a {n}-particle campaign-1 specimen at e = {float(e):g} "
+            f"(seed {seed}, studies.specimen)", quiet)
+        t0 = time.perf_counter()
+        S.build(1, float(e), int(n), p, report=str(p.with_suffix(".report.json")), seed=int(seed),
+                threads=int(threads), quiet=quiet, cache=cache)
+        spec, state, why = check_target_specimen(p, e, n, seed)
+        if spec is None:
+            raise RuntimeError(f"{p}: the specimen just made is not usable: {why}")
+        log(f"[specimen] saved {p}: e = {specimen_void_ratio(spec):.4f} ({time.perf_counter() - t0:.0f} s)", quiet)
+        return p, spec, state
+
+
+def run_specimen(cfg, quiet=False):
+    """(Specimen, exact engine state or None, path) of a run configuration: --specimen FILE
+    with its exact state when its sidecar belongs to it (else None: the history is taken from
+    the file, with a warning when a sidecar is recorded but unusable), otherwise the target-e
+    specimen of cfg's cache."""
+    if cfg["specimen"]:
+        p = Path(cfg["specimen"])
+        spec = specimen_io.load_specimen(str(p))
+        state = None
+        if (spec.provenance or {}).get("engine_state"):
+            try:
+                state = S.exact_state(p, spec)
+            except S.EngineStateError as exc:
+                warnings.warn(f"{exc}; contact history taken from the specimen file")
+        return spec, state, p
+    p, spec, state = target_specimen(cfg["e_label"], cfg["mode"], cfg["n_particles"], cfg["seed"],
+                                     SpecimenCache.at(cfg["cache_dir"]), cfg["threads"], quiet)
+    return spec, state, p
+
+
+def make_simulation(spec, state, threads=1):
+    """Engine simulation for the cyclic stage: the specimen, the campaign-1 law, no local
+    damping, no gravity. With the engine state: exact contact history; without it (a
+    specimen from elsewhere): the specimen's contact table on the rebuilt pair list
+    (studies.history_transfer). Time, step count, accumulators and energy totals start at
+    zero (the path starts at t = 0)."""
+    opt = ee.options(rolling=True, twisting=True, local_damping=0.0, threads=int(threads))
+    sim = ee.simulation(spec.positions_m, spec.radii_m, spec.cell_H_m, material=CAMPAIGN.material(), options=opt,
+                        steps_per_cycle_N=STEPS_PER_CYCLE_N)
+    st = dict(state if state is not None else state_with_history(sim, spec))
+    st["time_s"] = 0.0
+    st["step_count"] = 0
+    st["acc_scalars"] = np.zeros(3)
+    st["acc_strain"] = np.zeros((3, 3))
+    st["acc_last_increment"] = np.zeros((3, 3))
+    st["acc_last_stress_Pa"] = np.zeros((3, 3))
+    st["energy_totals"] = np.zeros(6)
+    sim.set_state(st)
+    return sim
