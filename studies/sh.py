@@ -2,7 +2,7 @@
 `yade -n -x studies/sh.py [options]` or `/usr/bin/python3 studies/sh.py [options]`
 (same options; `--paths SHH SHV` are the defaults; `--paths NAME ...` takes any of the nine paths).
 Under yade-batch the parameters come from the table (studies/tables/campaign1.table).
-Everything is in studies/campaign1.py; `--help` lists the options."""
+Everything is in the package studies/campaign1/; `--help` lists the options."""
 from studies.campaign1 import run_script
 
 if __name__ == "__main__":

@@ -34,7 +34,7 @@ from . import granular as G  # noqa: E402
 from . import hardcases as HC  # noqa: E402
 from . import speed as SP  # noqa: E402
 from . import stability as ST  # noqa: E402
-from .granular import flag_below_zmin  # noqa: E402,F401  (public helper for studies)
+from .granular import flag_below_zmin  # noqa: E402,F401  (public helper of the suite)
 
 __all__ = ["flag_below_zmin"]
 

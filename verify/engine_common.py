@@ -149,65 +149,38 @@ def _make(spec):
     return _fast_iso(spec["n"], spec["seed"], spec["target_Pa"])
 
 
-def _state_to_npz(state):
-    out = {}
-    for k, v in state.items():
-        out[k] = np.asarray(v)
-    return out
-
-
-def _npz_to_state(z):
-    st = {}
-    for k in z.files:
-        a = z[k]
-        if k in ("_key", "_info"):
-            continue
-        if k in ("energy_totals", "acc_scalars"):
-            st[k] = [float(x) for x in a]
-        elif k == "_radii":
-            st[k] = [float(x) for x in a]
-        elif a.ndim == 0:
-            st[k] = a.item()
-        elif a.dtype.kind in "iub":
-            st[k] = np.ascontiguousarray(a, dtype=np.int32)
-        else:
-            st[k] = np.ascontiguousarray(a, dtype=float)
-    return st
-
-
 def cached_sim(name, key, make, cache_dir=None, rebuild=False):
     """A Simulation made by make() -> (sim, info, law, opts) once and cached on disk as
-    <cache>/<name>.npz (state, radii, law, options); later calls restore it exactly.
-    `key` (JSON-able) identifies the recipe: a different key rebuilds. law: dict with
-    E, rho, mu, mu_rolling, restitution, r_k; opts: dict with rolling, twisting."""
+    <cache>/<name>.state.npz (engine_ext.state_io: the exact state, radii as an extra, the key
+    and info in the header); later calls restore it exactly. `key` (JSON-able) identifies the
+    recipe: a different key rebuilds. law: dict with E, rho, mu, mu_rolling, restitution, r_k;
+    opts: dict with rolling, twisting."""
+    from engine_ext import state_io   # lazily, like ee(): the theory checks run without the engine
     cdir = Path(cache_dir) if cache_dir else CACHE_DIR
     cdir.mkdir(parents=True, exist_ok=True)
-    key = json.dumps({"key": key, "v": 3}, sort_keys=True)
-    path = cdir / f"{name}.npz"
+    key = json.dumps({"key": key, "v": 4}, sort_keys=True)
+    path = cdir / f"{name}.state.npz"
     lock = open(cdir / f"{name}.lock", "w")
     try:
         fcntl.flock(lock, fcntl.LOCK_EX)  # another process may be making the same one
         if path.exists() and not rebuild:
             try:
-                with np.load(path, allow_pickle=False) as z:
-                    if str(z["_key"]) == key:
-                        st = _npz_to_state(z)
-                        info = json.loads(str(z["_info"]))
-                        sim = from_state(st, st["_radii"], info["law"], options(**info["opts"]))
-                        info["cached"] = str(path)
-                        return sim, info
-            except Exception:  # a stale or broken cache is rebuilt
+                st, meta, extra = state_io.load(path)
+                if meta.get("key") == key:
+                    info = meta["info"]
+                    sim = from_state(st, extra["radii_m"].tolist(), info["law"], options(**info["opts"]))
+                    info["cached"] = str(path)
+                    return sim, info
+            except (state_io.StateFileError, KeyError):  # a stale or broken cache is rebuilt
                 pass
         t0 = time.perf_counter()
         sim, info, law, opts = make()
         info = dict(info, law=law, opts=opts, made_wall_s=time.perf_counter() - t0,
                     p_Pa=float(np.trace(sim.stress_Pa()) / 3.0))
-        st = _state_to_npz(sim.get_state())
-        tmp = cdir / f"{name}.tmp.npz"
-        np.savez(tmp, _key=np.array(key), _info=np.array(json.dumps(info)), _radii=np.asarray(sim.radii_m), **st)
-        os.replace(tmp, path)
-        st = _npz_to_state(np.load(path, allow_pickle=False))
-        sim = from_state(st, st["_radii"], law, options(**opts))
+        state_io.save(path, sim.get_state(), meta={"key": key, "info": info},
+                      extra={"radii_m": np.asarray(sim.radii_m, float)})
+        st, _, extra = state_io.load(path)     # the run continues from what the file holds
+        sim = from_state(st, extra["radii_m"].tolist(), law, options(**opts))
         info["cached"] = str(path)
         info["made_now"] = True
         return sim, info

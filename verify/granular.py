@@ -1,6 +1,6 @@
 """Granular-assembly checks on engine_ext: the inertial-number sweep of constant-volume
 monotonic simple shear, and the measured coordination of jammed packings against the
-isostatic bound.  Also `flag_below_zmin(sim)` for studies.
+isostatic bound.  Also `flag_below_zmin(sim)` (verify.hardcases uses it).
 
 Inertial number (Eq. 3.32): I = gamma_dot d sqrt(rho/p'), evaluated at the initial p'
 (and reported at p' of the measuring strain too).  Rate sweep: from the same cached

@@ -128,22 +128,14 @@ def _yade_table_argv():
         return None
     argv = ["--" + table.mode, "--e", repr(float(table.e)), "--seed", str(int(table.seed)),
             "--threads", str(int(table.threads)), "--ramp-cycles", repr(float(table.ramp_cycles))]
-    if table.path:
-        argv += ["--paths", str(table.path)]
-    if table.cycles:
-        argv += ["--cycles", repr(float(table.cycles))]
-    if table.frequency:
-        argv += ["--frequency", repr(float(table.frequency))]
-    if table.out:
-        argv += ["--out", str(table.out)]
-    if table.n:
-        argv += ["--n", str(int(table.n))]
-    if table.max_wall:
-        argv += ["--max-wall", repr(float(table.max_wall))]
-    if table.cache:
-        argv += ["--cache", str(table.cache)]
-    if table.specimen:
-        argv += ["--specimen", str(table.specimen)]
+    # optional columns: 0 or '' keeps the mode's default
+    for column, option, kind in (("path", "--paths", str), ("cycles", "--cycles", float),
+                                 ("frequency", "--frequency", float), ("out", "--out", str), ("n", "--n", int),
+                                 ("max_wall", "--max-wall", float), ("cache", "--cache", str),
+                                 ("specimen", "--specimen", str)):
+        value = getattr(table, column)
+        if value:
+            argv += [option, repr(float(value)) if kind is float else str(kind(value))]
     return argv
 
 
