@@ -29,9 +29,10 @@ MATERIAL = dict(young_Pa=1e9, density_kg_m3=2650.0, mu=0.5, mu_rolling=0.3, rest
 
 
 def worker(build, pack_path, steps, threads):
-    """Runs in a subprocess: engine_ext from `build` only."""
-    sys.path.insert(0, str(build))
+    """Runs in a subprocess whose PYTHONPATH puts `build` first (ahead of the .pth of setup)."""
     import engine_ext as ee
+    if Path(ee.__file__).resolve().parent.parent != Path(build).resolve():
+        raise RuntimeError(f"engine_ext came from {ee.__file__}, not from {build}")
     pk = np.load(pack_path)
     x, r, H = pk["positions_m"], pk["radii_m"], pk["cell_H_m"]
     sim = ee.simulation(x, r, H, material=ee.material(**MATERIAL), options=ee.options(threads=threads))
@@ -47,7 +48,8 @@ def worker(build, pack_path, steps, threads):
 def _spawn(build, pack_path, steps, threads):
     cmd = [sys.executable, "-m", "bench.compare_builds", "--worker", str(build), "--pack", str(pack_path),
            "--steps", str(steps), "--threads", str(threads)]
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": str(threads)}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(build).resolve()), str(ROOT)]),
+           "OMP_NUM_THREADS": str(threads)}
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env, cwd=str(ROOT)).stdout
     return json.loads(out.strip().splitlines()[-1])
 

@@ -53,10 +53,7 @@ TOTAL, CHUNK, POUR = 150000, 10000, 90000
 
 
 def _env():
-    pkg = str(Path(ee.__file__).resolve().parents[1])
-    root = str(Path(__file__).resolve().parents[1])
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([pkg, root, os.environ.get("PYTHONPATH", "")]),
-            "OMP_NUM_THREADS": "1"}
+    return {**os.environ, "OMP_NUM_THREADS": "1"}  # engine_ext comes from the .pth that setup installs
 
 
 def _run(out, wait=True):

@@ -3,14 +3,8 @@ and come back moved, so a walled engine_ext run shows in YADE with its walls mov
 YADE (`yade -n -x`) in a subprocess."""
 import subprocess
 import textwrap
-from pathlib import Path
-
-import engine_ext as ee
-
-PKG = str(Path(ee.__file__).resolve().parents[1])
 
 SCENE = """
-import sys; sys.path.insert(0, {pkg!r})
 from yade import utils, O, FrictMat, NewtonIntegrator
 import numpy as np
 from engine_ext.yade_bridge import from_yade, Driver
@@ -42,7 +36,7 @@ print("RESULT", np.abs(x - (sim.positions_m + bm.origin)).max(),
 
 def _run(tmp_path, periodic):
     script = tmp_path / "walls.py"
-    script.write_text(textwrap.dedent(SCENE.format(pkg=PKG, periodic=periodic)))
+    script.write_text(textwrap.dedent(SCENE.format(periodic=periodic)))
     out = subprocess.run(["yade", "-n", "-x", str(script)], capture_output=True, text=True, timeout=180, cwd=tmp_path)
     lines = {ln.split()[0]: [float(v) for v in ln.split()[1:]] for ln in out.stdout.splitlines()
              if ln.startswith(("WALLS", "RESULT"))}
