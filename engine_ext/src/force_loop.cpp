@@ -49,9 +49,34 @@ inline void add_energy(StepSums& sums, const ContactResult& r) {
   }
 }
 
+// Geometry of a touching pair (the Ig2 step). The kernel asks for each quantity where it needs
+// it; what is not needed for the overlap is computed then (see ContactGeometry).
+struct PairGeometry {
+  const Vec3& n_;
+  const Vec3& l_;
+  const Vec3& l_old_;
+  const Vec3& dv_;
+  const Vec3& w1_;
+  const Vec3& w2_;
+  double overlap_, overlap_prev_, lever1_, lever2_, dist_old_, dt_;
+
+  const Vec3& n() const { return n_; }
+  Vec3 n_old() const { return l_old_ / dist_old_; }
+  Vec3 dl_m() const { return l_ - l_old_; }
+  Vec3 imposed_dl_m() const { return l_ - dt_ * dv_ - l_old_; }  // the affine part of dl
+  const Vec3& spin1() const { return w1_; }
+  const Vec3& spin2() const { return w2_; }
+  double overlap_m() const { return overlap_; }
+  double overlap_prev_m() const { return overlap_prev_; }
+  double lever1_m() const { return lever1_; }
+  double lever2_m() const { return lever2_; }
+  double rolling_radius_m() const { return rolling_radius(lever1_, lever2_); }
+};
+
 template <bool ROLLING, bool TWIST, bool ENERGY>
-void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat, double dt,
+EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& material, double dt,
                 double max_overlap_ratio, long begin, long end, StepSums& sums) {
+  const Material mat = material;  // a local copy: the loop's stores cannot alias it, so it stays in registers
   const double overlap_watch = 0.5 * 2.0 * max_overlap_ratio;  // half the stop limit, times d/r
   const Mat3& H = cell.H();
   const Mat3& Einv = cell.particle_map_inv();
@@ -70,15 +95,15 @@ void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCell& cell, c
 
     if (d2 >= rsum * rsum) {  // not touching
       if (h.active) {
-        const ContactConstants c = cached_pair(pairs.kn[p], pairs.cn[p], mat);
+        const PairConstants c = cached_pair(pairs.kn[p], pairs.cn[p], mat);
         const ContactResult r = end_contact<ROLLING, ENERGY>(c, h, f_prev, [&] {
           ContactGeometry g;
           const Vec3 dv = P.v[j] - P.v[i];
           const Vec3 l_old = affine ? Vec3(Einv * (l - dt * dv)) : Vec3(l - dt * dv);
-          g.overlap_prev_m = rsum - l_old.norm();
-          g.overlap_m = rsum - std::sqrt(d2);
-          g.rolling_radius_m = rolling_radius(ri, rj);  // the levers at separation
-          g.imposed_dl_m = l - dt * dv - l_old;
+          g.overlap_prev_ = rsum - l_old.norm();
+          g.overlap_ = rsum - std::sqrt(d2);
+          g.rolling_radius_ = rolling_radius(ri, rj);  // the levers at separation
+          g.imposed_dl_ = l - dt * dv - l_old;
           return g;
         });
         add_energy<ENERGY>(sums, r);
@@ -89,32 +114,16 @@ void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCell& cell, c
       continue;
     }
 
-    const ContactConstants c = cached_pair(pairs.kn[p], pairs.cn[p], mat);
-    // Geometry of the pair (Ig2): normal, overlap now and one step ago, levers, relative motion.
-    ContactGeometry g;
+    const PairConstants c = cached_pair(pairs.kn[p], pairs.cn[p], mat);
     const double inv_dist = 1.0 / std::sqrt(d2);
     const double dist = d2 * inv_dist;
-    g.n = l * inv_dist;
+    const Vec3 n = l * inv_dist;
     const double s = rsum - dist;
-    const double lever_i = ri - 0.5 * s, lever_j = rj - 0.5 * s;
     const Vec3 dv = P.v[j] - P.v[i];
     // Branch vector one step ago, from the exact affine map and the fluctuating motion.
     const Vec3 l_old = affine ? Vec3(Einv * (l - dt * dv)) : Vec3(l - dt * dv);
     const double dist_old = l_old.norm();
-    g.overlap_m = s;
-    g.overlap_prev_m = rsum - dist_old;
-    g.n_old = l_old / dist_old;
-    g.branch_m = l;
-    g.dl_m = l - l_old;
-    if constexpr (ENERGY) g.imposed_dl_m = l - dt * dv - l_old;  // the affine part of dl
-    const Vec3 wi = P.w[i], wj = P.w[j];
-    g.lever_spin = lever_i * wi + lever_j * wj;
-    g.spin_sum = wi + wj;
-    g.spin_rel = wi - wj;
-    g.lever1_m = lever_i;
-    g.lever2_m = lever_j;
-    if constexpr (ROLLING) g.rolling_radius_m = rolling_radius(lever_i, lever_j);
-
+    const PairGeometry g{n, l, l_old, dv, P.w[i], P.w[j], s, rsum - dist_old, ri - 0.5 * s, rj - 0.5 * s, dist_old, dt};
     const ContactResult r = evaluate_contact<ROLLING, TWIST, ENERGY>(g, c, h, f_prev, dt, inv_dt);
     add_energy<ENERGY>(sums, r);
     sums.stress_sum_Nm.noalias() -= r.force1 * l.transpose();
@@ -152,7 +161,7 @@ StepSums pair_forces(const Particles& P, PairList& pairs, const PeriodicCell& ce
 }
 
 template <bool ROLLING, bool TWIST, bool ENERGY>
-StepSums wall_forces(Particles& P, std::vector<WallState>& walls, WallContactList& list, const PeriodicCell& cell,
+EE_FLATTEN StepSums wall_forces(Particles& P, std::vector<WallState>& walls, WallContactList& list, const PeriodicCell& cell,
                      const Material& mat, double eta, double dt) {
   StepSums sums;
   const double inv_dt = 1.0 / dt;
@@ -179,14 +188,14 @@ StepSums wall_forces(Particles& P, std::vector<WallState>& walls, WallContactLis
     }
     const ContactResult res = evaluate_contact<ROLLING, TWIST, ENERGY>(g, c, h, f_prev, dt, inv_dt);
     add_energy<ENERGY>(sums, res);
-    sums.stress_sum_Nm.noalias() -= res.force1 * g.branch_m.transpose();
+    sums.stress_sum_Nm.noalias() -= res.force1 * (g.lever1_m() * g.n()).transpose();  // arm: centre -> contact point
     P.force[p] += res.force1;
     P.torque[p] += res.torque1;
     ws.force_on_wall_N -= res.force1;
-    ws.normal_force_N -= res.force1.dot(g.n);
+    ws.normal_force_N -= res.force1.dot(g.n());
     ws.stiffness_N_per_m += c.kn;
     list.force_on_particle[q] = res.force1;
-    const double ratio = g.overlap_m / (2.0 * r);
+    const double ratio = g.overlap_m() / (2.0 * r);
     if (ratio > sums.max_overlap_ratio) {
       sums.max_overlap_ratio = ratio;
       sums.worst = ContactRef{ContactRef::Kind::wall, static_cast<long>(q)};

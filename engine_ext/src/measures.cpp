@@ -118,7 +118,7 @@ EnergyState energy_state(const Simulation& sim) {
     if (s <= 0) continue;
     const ContactConstants c = mix_wall(sim.material, sim.damping_ratio, r, P.mass_kg[p], w.young_Pa, w.mu,
                                         w.mu_rolling, w.no_slip, w.no_roll);
-    const double Rr = rolling_radius(r - 0.5 * s, std::numeric_limits<double>::infinity());
+    const double Rr = rolling_radius(r - 0.5 * s);
     e.elastic_normal_J += 0.5 * c.kn * s * s;
     e.elastic_tangential_J += 0.5 * h.tangential_force.squaredNorm() / c.kt;
     if (sim.options.rolling) e.elastic_rolling_J += 0.5 * h.rolling_moment.squaredNorm() / (Rr * Rr * c.kt);
@@ -177,7 +177,7 @@ RegionStress region_stress(const Simulation& sim, const Region& reg) {
     if (!wc.history[q].active || !inside[p]) continue;
     ContactGeometry g;  // its branch: the centre to the contact point
     wall_contact_geometry(sim.walls[wc.wall[q]], sim.cell, P.x[p], P.v[p], P.w[p], P.radius_m[p], sim.dt_prev_s, g);
-    sum -= wc.force_on_particle[q] * g.branch_m.transpose();
+    sum -= wc.force_on_particle[q] * (g.lever1_m() * g.n()).transpose();
   }
   out.stress_Pa = sum / out.volume_m3;
   return out;
@@ -195,7 +195,7 @@ Mat3 boundary_stress(const Simulation& sim) {
     const int p = wc.particle[q];
     ContactGeometry g;
     wall_contact_geometry(sim.walls[wc.wall[q]], sim.cell, P.x[p], P.v[p], P.w[p], P.radius_m[p], sim.dt_prev_s, g);
-    sum -= wc.force_on_particle[q] * (P.x[p] + g.branch_m).transpose();
+    sum -= wc.force_on_particle[q] * (P.x[p] + g.lever1_m() * g.n()).transpose();
   }
   const Mat3 s = sum / sim.volume_m3();
   return 0.5 * (s + s.transpose());

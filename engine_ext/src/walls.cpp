@@ -109,24 +109,22 @@ bool wall_contact_geometry(const WallState& ws, const PeriodicCell& cell, const 
   } else {
     before = surface_at(w, ws.point_prev_m, cell.H(), cell.H_inv(), x_old);
   }
-  g.overlap_m = r - now.gap_m;
-  g.overlap_prev_m = r - before.gap_m;
-  g.n = -now.normal;  // from the particle towards the wall
-  g.n_old = before.in_reach ? Vec3(-before.normal) : g.n;
-  g.lever1_m = r - 0.5 * std::max(g.overlap_m, 0.0);
-  g.lever2_m = 0.0;  // the wall takes no torque
-  g.rolling_radius_m = rolling_radius(g.lever1_m, std::numeric_limits<double>::infinity());
-  g.branch_m = g.lever1_m * g.n;
+  g.overlap_ = r - now.gap_m;
+  g.overlap_prev_ = r - before.gap_m;
+  g.n_ = -now.normal;  // from the particle towards the wall
+  g.n_old_ = before.in_reach ? Vec3(-before.normal) : g.n_;
+  g.lever1_ = r - 0.5 * std::max(g.overlap_, 0.0);
+  g.lever2_ = 0.0;  // the wall takes no torque
+  g.rolling_radius_ = rolling_radius(g.lever1_);
   // Displacement of the wall's surface at the contact point over the step.
-  const Vec3 xc = x + g.branch_m;
+  const Vec3 xc = x + g.lever1_ * g.n_;
   const Vec3 wall_disp = w.shape == WallShape::cell_face ? Vec3(xc - cell.step_map_inv() * xc)
                                                          : Vec3(w.point_m - ws.point_prev_m);
-  g.dl_m = wall_disp - (x - x_old);
-  g.imposed_dl_m = wall_disp - ((x - dt * v) - x_old);  // the wall's motion less the particle's affine drag
-  g.lever_spin = g.lever1_m * spin;
-  g.spin_sum = spin;
-  g.spin_rel = spin;
-  return now.in_reach && g.overlap_m > 0.0;
+  g.dl_ = wall_disp - (x - x_old);
+  g.imposed_dl_ = wall_disp - ((x - dt * v) - x_old);  // the wall's motion less the particle's affine drag
+  g.spin1_ = spin;
+  g.spin2_.setZero();
+  return now.in_reach && g.overlap_ > 0.0;
 }
 
 void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell& cell, const std::vector<Vec3>& x,

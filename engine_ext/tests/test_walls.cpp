@@ -68,7 +68,7 @@ const ContactHistory& wall_history(const Simulation& s) {
 TEST(Walls, CachedPairConstantsEqualMixPair) {
   const Material m = material(0.3);
   const ContactConstants a = mix_pair(m, 0.4, 1e-3, 2e-5, 2e-3, 9e-5);
-  const ContactConstants b = cached_pair(a.kn, a.cn, m);
+  const PairConstants b = cached_pair(a.kn, a.cn, m);
   EXPECT_EQ(a.kn, b.kn); EXPECT_EQ(a.cn, b.cn); EXPECT_EQ(a.kt, b.kt);
   EXPECT_EQ(a.mu_static, b.mu_static); EXPECT_EQ(a.mu_dynamic, b.mu_dynamic); EXPECT_EQ(a.mu_rolling, b.mu_rolling);
 }

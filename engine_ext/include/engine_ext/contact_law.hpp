@@ -23,10 +23,12 @@ inline double effective_mass(double m1, double m2) {
   return std::isinf(m2) ? m1 : m1 * m2 / (m1 + m2);
 }
 
-// Rolling radius from the two lever arms (Eq. 3.18); a wall has lever2 = +inf.
-inline double rolling_radius(double lever1_m, double lever2_m) {
-  return std::isinf(lever2_m) ? lever1_m : lever1_m * lever2_m / (lever1_m + lever2_m);
+// Rolling radius from the two lever arms (Eq. 3.18): 1/R_r = 1/|r_1| + 1/|r_2|.
+EE_HOT double rolling_radius(double lever1_m, double lever2_m) {
+  return lever1_m * lever2_m / (lever1_m + lever2_m);
 }
+// Against a wall (|r_2| -> inf): R_r = |r_1|.
+EE_HOT double rolling_radius(double lever_m) { return lever_m; }
 
 // Dashpot coefficient c_n = 2 eta sqrt(m* k_n) (Eq. 3.10).
 inline double dashpot_coefficient(double eta, double m_eff, double kn) {
@@ -37,14 +39,14 @@ inline double dashpot_coefficient(double eta, double m_eff, double kn) {
 
 // F_n = max(0, k_n s_n + c_n ds_n/dt); never attractive, so the contact force ends when
 // F_n returns to zero, possibly before the overlap does.
-inline double normal_force(double kn, double cn, double overlap_m, double overlap_rate_m_per_s) {
+EE_HOT double normal_force(double kn, double cn, double overlap_m, double overlap_rate_m_per_s) {
   return std::max(0.0, kn * overlap_m + cn * overlap_rate_m_per_s);
 }
 
 // Overlap rate at the force evaluation time t_n, extrapolated to second order from the
 // rates over the last two steps (t_n-1/2 and t_n-3/2). The plain leapfrog uses the lagged
 // half-step rate, a first-order error of about eta*pi/(2N) in the damping force.
-inline double overlap_rate_at_step(double rate_half_step, double rate_prev_half_step) {
+EE_HOT double overlap_rate_at_step(double rate_half_step, double rate_prev_half_step) {
   return 1.5 * rate_half_step - 0.5 * rate_prev_half_step;
 }
 
@@ -53,7 +55,7 @@ inline double overlap_rate_at_step(double rate_half_step, double rate_prev_half_
 // the force of step n over (t_n - dt/2, t_n + dt/2), so the first impulse is scaled to the
 // true contact time t_n + dt/2 - t_c. Without it the restitution carries a first-order error
 // that depends on when in a step the contact begins.
-inline double contact_start_weight(double overlap_m, double overlap_rate_m_per_s, double dt_s) {
+EE_HOT double contact_start_weight(double overlap_m, double overlap_rate_m_per_s, double dt_s) {
   if (overlap_rate_m_per_s <= 0.0) return 1.0;
   return std::min(1.5, 0.5 + overlap_m / (overlap_rate_m_per_s * dt_s));
 }
@@ -85,7 +87,7 @@ struct FrameRotation {
   Vec3 n;        // n_new
   double t, s;   // Cayley: t = phi/2, s = 2 / (1 + t^2)
 
-  Vec3 apply(const Vec3& v) const {
+  EE_HOT Vec3 apply(const Vec3& v) const {
     Vec3 r = c * v + axis.cross(v) + (k * axis.dot(v)) * axis;
     const Vec3 nxr = n.cross(r);
     r += s * (t * nxr + (t * t) * n.cross(nxr));
@@ -96,7 +98,7 @@ struct FrameRotation {
   }
 };
 
-inline FrameRotation frame_rotation(const Vec3& n_old, const Vec3& n_new, double twist_angle) {
+EE_HOT FrameRotation frame_rotation(const Vec3& n_old, const Vec3& n_new, double twist_angle) {
   FrameRotation R;
   R.axis = n_old.cross(n_new);
   R.c = n_old.dot(n_new);
@@ -125,7 +127,7 @@ struct TangentialResult {
 // Dissipation 0.5 (F_old + F_new).(F_trial - F_new)/k_t is the trapezoidal work of the
 // applied forces over the step minus the change in stored energy, which is the same
 // rule the leapfrog uses for kinetic energy, so the energy balance closes.
-inline TangentialResult tangential_force(const Vec3& carried, const Vec3& slip_increment, double kt,
+EE_HOT TangentialResult tangential_force(const Vec3& carried, const Vec3& slip_increment, double kt,
                                          double mu_static, double mu_dynamic, double fn, bool was_sliding) {
   const Vec3 trial = carried - kt * slip_increment;
   const double trial2 = trial.squaredNorm();
@@ -147,7 +149,7 @@ struct RollingResult {
 
 // rel_rotation = (omega_1 - omega_2) dt, possibly without its twisting part.
 // k_r = R_r^2 k_t; limit = mu_r R_r F_n.
-inline RollingResult rolling_moment(const Vec3& carried, const Vec3& rel_rotation, double kr, double limit_Nm) {
+EE_HOT RollingResult rolling_moment(const Vec3& carried, const Vec3& rel_rotation, double kr, double limit_Nm) {
   const Vec3 trial = carried - kr * rel_rotation;
   const double trial2 = trial.squaredNorm();
   if (trial2 <= limit_Nm * limit_Nm) return {trial, false, 0.0};

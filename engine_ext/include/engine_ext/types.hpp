@@ -6,6 +6,18 @@
 #include <stdexcept>
 #include <string>
 
+// Inlining in the hot contact loops. The loops are flattened (everything they call is inlined
+// into them by the IPA inliner); the small slot functions are forced inline everywhere. Forcing
+// the whole contact kernel inline instead (early inlining) made GCC 12 spill registers: 9-12 %
+// more instructions than the same code written in the loop (callgrind, docs/performance.md).
+#if defined(__GNUC__)
+#define EE_HOT inline __attribute__((always_inline))
+#define EE_FLATTEN __attribute__((flatten))
+#else
+#define EE_HOT inline
+#define EE_FLATTEN
+#endif
+
 namespace ee {
 
 using Vec3 = Eigen::Vector3d;
