@@ -122,18 +122,33 @@ def consolidate(sim, target_Pa: float, axes=(False, False, True), on_mean_stress
     return stop == "servo_converged"
 
 
+def boxed_cloud(x, r, H):
+    """A periodic cloud (positions in [0, side)^3) moved into a box one largest diameter wider,
+    so that no sphere touches a face: (positions_m, H_box)."""
+    rmax = float(np.max(r))
+    x = np.mod(np.asarray(x, float), np.diag(H))  # the cloud's periodic images back into the cell
+    return x + rmax, np.asarray(H, float) + 2 * rmax * np.eye(3)
+
+
 def make_specimen(n: int = 2000, diameter_m: float = 1.8e-3, young_Pa: float = 1e9, density_kg_m3: float = 2650.0,
                   mu: float = 0.5, mu_rolling: float = 0.3, restitution: float = 0.3, mu_compaction: float = 0.1,
                   target_Pa: float = 1e5, k0_on_mean_stress: bool = False, seed: int = 0, threads: int = 1,
-                  local_damping: float = 0.2, quiet: bool = False, radii_m=None):
-    """A K0-consolidated periodic specimen; returns (sim, record). Rates are scaled to keep
-    the inertial number quasi-static during preparation."""
+                  local_damping: float = 0.2, quiet: bool = False, radii_m=None, box_wall_young_Pa=None):
+    """A K0-consolidated specimen; returns (sim, record). Rates are scaled to keep the inertial
+    number quasi-static during preparation. Periodic by default; with box_wall_young_Pa, in a
+    box of six frictionless walls that are the faces of the cell (the cell's servos move them,
+    and the walls push the particles)."""
     radii = np.full(n, diameter_m / 2) if radii_m is None else np.asarray(radii_m, float)
     x, r, H = random_cloud(n, radii, seed=seed)
     mat = ee.material(density_kg_m3=density_kg_m3, young_Pa=young_Pa, restitution=restitution,
                       stiffness_ratio=1.0, mu=mu_compaction, mu_rolling=mu_rolling)
     opt = ee.options(rolling=True, twisting=True, local_damping=local_damping, threads=threads)
-    sim = ee.simulation(x, r, H, material=mat, options=opt)
+    if box_wall_young_Pa is None:
+        sim = ee.simulation(x, r, H, material=mat, options=opt)
+    else:
+        x, H = boxed_cloud(x, r, H)
+        sim = ee.simulation(x, r, H, material=mat, options=opt, periodic=(False, False, False),
+                            walls=ee.box_walls(young_Pa=box_wall_young_Pa))
     t0 = time.perf_counter()
     consolidate(sim, 0.5 * target_Pa, axes=(True, True, True), on_mean_stress=True, label="iso",
                 max_strain_rate_per_s=5.0, quiet=quiet, unbalanced_tolerance=0.05, hold_steps=500)
@@ -147,6 +162,8 @@ def make_specimen(n: int = 2000, diameter_m: float = 1.8e-3, young_Pa: float = 1
     record = dict(procedure="studies.prepare.make_specimen", n=n, diameter_m=diameter_m, young_Pa=young_Pa,
                   density_kg_m3=density_kg_m3, mu=mu, mu_rolling=mu_rolling, restitution=restitution,
                   mu_compaction=mu_compaction, target_Pa=target_Pa, seed=seed, converged=ok,
+                  boundary="periodic" if box_wall_young_Pa is None else "box of six cell-face walls",
+                  box_wall_young_Pa=box_wall_young_Pa,
                   wall_time_s=time.perf_counter() - t0, e=void_ratio(sim), steps=sim.step_count,
                   timestep=sim.timestep_record)
     return sim, record

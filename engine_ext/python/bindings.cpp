@@ -348,6 +348,9 @@ PYBIND11_MODULE(_core, m) {
       .def("set_gravity", &Simulation::set_gravity, py::arg("gravity_m_per_s2"))
       .def_property_readonly("gravity_m_per_s2", [](const Simulation& s) { return s.options.gravity_m_per_s2; })
       .def_property_readonly("n_walls", [](const Simulation& s) { return s.walls.size(); })
+      .def_property_readonly("periodic", [](const Simulation& s) {
+             return py::make_tuple(s.cell.periodic()[0], s.cell.periodic()[1], s.cell.periodic()[2]);
+           })
       .def("walls", [](const Simulation& s) { py::list l; for (const auto& w : s.walls) l.append(wall_dict(w)); return l; },
            "Each wall: shape, geometry, law, velocity of the coming step, controller, force on it (N).")
       .def("set_wall_velocity", [](Simulation& s, size_t k, const Vec3& v) { s.set_wall_control(k, WallVelocity{v}); },

@@ -14,7 +14,7 @@ import numpy as np
 
 from studies import REPO_ROOT as ROOT
 from studies.campaign1.config import CAMPAIGN as C
-from studies.campaign1.config import FAMILIES, SPECIMEN_SEED, run_config
+from studies.campaign1.config import BOUNDARIES, FAMILIES, SPECIMEN_SEED, run_config
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
@@ -61,6 +61,10 @@ def build_parser(family=None):
                     "reference: 16672 at e = 0.79, 17053 at e = 0.75)")
     ap.add_argument("--specimen", default=None, help="run this dem-specimen file (any e) instead of the target-e "
                     "specimen; its exact engine state is used when its sidecar is there")
+    ap.add_argument("--boundary", choices=BOUNDARIES, default="periodic",
+                    help="periodic: the periodic cell (default); box: the thesis's box of six frictionless walls "
+                         "that deform with the path, on a box specimen of its own (--e is then a label), with "
+                         "the wall-force and inner-cube stresses in the output (OUT/<path>_e<e>_box/)")
     ap.add_argument("--cache", default=None, help="specimen folder (default results/specimens): specimens in "
                     "DIR/quick, DIR/reference; another folder also keeps the search trials (DIR/trials, "
                     "DIR/states)")
@@ -111,7 +115,8 @@ def configs_from_args(args, family=None):
                 threads=args.threads, gamma_sh=args.gamma_sh, ramp_cycles=args.ramp_cycles,
                 liquefaction_p_Pa=args.liquefaction_kPa * 1e3, outputs_per_cycle=args.outputs_per_cycle,
                 output_interval_s=args.output_interval, checkpoint_every=args.checkpoint_every,
-                max_time_s=args.max_time, max_wall_s=args.max_wall, cache_dir=args.cache, specimen=args.specimen))
+                max_time_s=args.max_time, max_wall_s=args.max_wall, cache_dir=args.cache, specimen=args.specimen,
+                boundary=args.boundary))
     return cfgs
 
 
@@ -122,7 +127,7 @@ def _yade_table_argv():
     from yade import utils
     utils.readParamsFromTable(noTableOk=True, path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0,
                               out="", seed=SPECIMEN_SEED, threads=1, n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0,
-                              cache="", specimen="")
+                              cache="", specimen="", boundary="periodic")
     from yade.params import table
     if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
         return None
@@ -132,7 +137,7 @@ def _yade_table_argv():
     for column, option, kind in (("path", "--paths", str), ("cycles", "--cycles", float),
                                  ("frequency", "--frequency", float), ("out", "--out", str), ("n", "--n", int),
                                  ("max_wall", "--max-wall", float), ("cache", "--cache", str),
-                                 ("specimen", "--specimen", str)):
+                                 ("specimen", "--specimen", str), ("boundary", "--boundary", str)):
         value = getattr(table, column)
         if value:
             argv += [option, repr(float(value)) if kind is float else str(kind(value))]
@@ -153,17 +158,28 @@ def _yade_bridge():
     O = builtins.O
     ids = []
 
+    body_map = []
+
     def push(sim):
         if not ids:
             from yade import FrictMat, Matrix3, utils
-            O.periodic = True
-            O.cell.hSize = Matrix3(*np.asarray(sim.cell_H_m).ravel())
             mat = O.materials.append(FrictMat(young=C.young_Pa, poisson=C.stiffness_ratio,
                                               frictionAngle=math.atan(C.mu), density=C.density_kg_m3))
             x, r = np.asarray(sim.positions_m), np.asarray(sim.radii_m)
             ids.extend(O.bodies.append([utils.sphere(tuple(x[k]), float(r[k]), material=mat)
                                         for k in range(len(r))]))
-        to_yade(sim, O, ids)
+            links = []
+            if sim.n_walls:  # the box: one YADE wall per face, moved with it (to_yade)
+                O.periodic = False
+                for w in sim.walls():
+                    a = int(w["axis"])
+                    links.append((O.bodies.append(utils.wall(0.0, axis=a, sense=1 if int(w["side"]) == 0 else -1,
+                                                             material=mat)), np.zeros(3)))
+            else:
+                O.periodic = True
+                O.cell.hSize = Matrix3(*np.asarray(sim.cell_H_m).ravel())
+            body_map.append(yade_bridge.BodyMap(ids, links))
+        to_yade(sim, O, body_map[0])
     return push
 
 

@@ -32,18 +32,25 @@ FAMILIES = {
 }
 
 
-def path_label(key, e_label):
-    return f"{key}_e{float(e_label):g}"
+BOUNDARIES = ("periodic", "box")  # the periodic cell (an RVE), or the thesis's box of six walls (campaign1.box)
+
+
+def path_label(key, e_label, boundary="periodic"):
+    return f"{key}_e{float(e_label):g}" + ("" if boundary == "periodic" else f"_{boundary}")
 
 
 def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=None, seed=SPECIMEN_SEED,
                threads=1, gamma_sh=GAMMA_SH, ramp_cycles=RAMP_CYCLES, liquefaction_p_Pa=LIQUEFACTION_P_PA,
                outputs_per_cycle=None, output_interval_s=None, checkpoint_every=None,
-               max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None):
+               max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None, boundary="periodic"):
     """Validated configuration of one path run; raises ValueError (with the numbers) for an
     unknown path, a negative amplitude or a frequency over the inertial limit."""
     key = canonical_path(key)
     amp = path_amplitudes(key, gamma_sh)
+    if boundary not in BOUNDARIES:
+        raise ValueError(f"boundary = {boundary!r}: allowed {', '.join(BOUNDARIES)}")
+    if boundary == "box" and specimen is not None:
+        raise ValueError("boundary = 'box' makes its own box specimen; --specimen FILE runs that file's own boundary")
     if mode not in ("quick", "reference"):
         raise ValueError(f"mode must be 'quick' or 'reference', got {mode!r}")
     e_label = float(e_label)
@@ -96,7 +103,8 @@ def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=Non
                 output_interval_s=float(output_interval_s), checkpoint_every_cycles=checkpoint_every,
                 n_particles=n, seed=int(seed), threads=int(threads),
                 cache_dir=str(cache_dir or DEFAULT_CACHE),
-                specimen=None if specimen is None else str(specimen), label=path_label(key, e_label))
+                specimen=None if specimen is None else str(specimen), boundary=boundary,
+                label=path_label(key, e_label, boundary))
 
 
 _IDENTITY_KEYS = ("path", "amplitudes", "phases_rad", "frequency_hz", "ramp_cycles", "liquefaction_p_Pa",
@@ -105,6 +113,8 @@ _IDENTITY_KEYS = ("path", "amplitudes", "phases_rad", "frequency_hz", "ramp_cycl
 
 def config_identity(cfg, specimen_sha):
     d = {k: cfg[k] for k in _IDENTITY_KEYS}
+    if cfg.get("boundary", "periodic") != "periodic":  # periodic runs keep the identity they had
+        d["boundary"] = cfg["boundary"]
     d["specimen_sha256"] = specimen_sha
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from studies import runner, specimen_io
-from studies.campaign1 import figures, outputs
+from studies.campaign1 import box, figures, outputs
 from studies.campaign1.config import CHECKPOINT_WALL_S, E_TOLERANCE, config_identity
 from studies.campaign1.measures import COL, COLUMNS, ROSE_CYCLES, PTTracker, measure_row, rose_data
 from studies.campaign1.paths import make_strain_path
@@ -19,12 +19,14 @@ from studies.campaign1.specimens import log, make_simulation, run_specimen, spec
 
 class PathStudy(runner.Study):
     """Campaign 1 on one strain path: the reference cell H0 and p'0 at the start, the
-    phase-transformation tracker and the rose snapshots between outputs."""
-
-    columns = COLUMNS
+    phase-transformation tracker and the rose snapshots between outputs. In the box of six
+    walls (cfg['boundary'] == 'box') the rows also hold the wall-force stress, the inner cube's
+    Love-Weber stress and the box volume against det F (studies.campaign1.box)."""
 
     def __init__(self, cfg, spec_path, spec_sha, e_spec, warn_e=None, figures=True, quiet=False, t_wall0=None):
         self.cfg, self.spec_path, self.spec_sha, self.e_spec, self.warn_e = cfg, spec_path, spec_sha, e_spec, warn_e
+        self.box = cfg.get("boundary", "periodic") == "box"
+        self.columns = COLUMNS + (box.COLUMNS if self.box else [])
         self.figures, self.quiet = figures, quiet
         self.t_wall0 = time.perf_counter() if t_wall0 is None else t_wall0   # the whole run, specimen included
         self.label = cfg["label"]
@@ -41,11 +43,16 @@ class PathStudy(runner.Study):
     def start(self, sim):
         self.H0 = np.asarray(sim.cell_H_m).copy()
         self.p0_Pa = float(np.trace(np.asarray(sim.stress_Pa())) / 3.0)
+        self.V0_m3 = float(sim.volume_m3)
 
     def state(self):
-        return dict(H0=self.H0.tolist(), p0_Pa=self.p0_Pa, roses=self.roses, pt=self.pt.to_json(), config=self.cfg)
+        d = dict(H0=self.H0.tolist(), p0_Pa=self.p0_Pa, roses=self.roses, pt=self.pt.to_json(), config=self.cfg)
+        if self.box:
+            d["V0_m3"] = self.V0_m3
+        return d
 
     def restore(self, st):
+        self.V0_m3 = float(st.get("V0_m3", 0.0))
         self.H0 = np.asarray(st["H0"], dtype=float)
         self.p0_Pa = float(st["p0_Pa"])
         self.roses = st["roses"]
@@ -65,7 +72,8 @@ class PathStudy(runner.Study):
                 f"{c['e_label']:g}); output interval {c['output_interval_s']:.6g} s"]
 
     def measure(self, sim):
-        return measure_row(sim, self.H0_inv, self.p0_Pa, self.f)
+        row = measure_row(sim, self.H0_inv, self.p0_Pa, self.f)
+        return row + box.measure_row(sim, self.V0_m3) if self.box else row
 
     def after_output(self, sim, k, rows, stop):
         if k == 0:
@@ -88,6 +96,12 @@ class PathStudy(runner.Study):
         s = outputs.summary(cfg, res.rows, self.pt, res.stop, self.p0_Pa, self.e_spec, self.warn_e, sim,
                             res.wall_time_s, self.spec_path, self.spec_sha, resumed, self.outputs_per_cycle,
                             time.perf_counter() - self.t_wall0)
+        if self.box:  # (periodic summaries stay as they were)
+            s["boundary"] = "box"
+            k = len(COLUMNS) + [c.name for c in box.COLUMNS].index("box_volume_rel")
+            s["box"] = dict(walls="six frictionless cell-face walls that deform with the path (E = "
+                                  f"{box.PREP['box_wall_young_Pa']:g} Pa)", inner_cube_fractional=box.INNER_CUBE,
+                            max_abs_box_volume_rel=float(np.max(np.abs(np.asarray(res.rows)[:, k]))))
         outputs.write_summary(outdir, s)
         outputs.write_rose(outdir, self.roses)
         if self.figures:

@@ -149,20 +149,26 @@ def run_specimen(cfg, quiet=False):
             except S.EngineStateError as exc:
                 warnings.warn(f"{exc}; contact history taken from the specimen file")
         return spec, state, p
+    if cfg.get("boundary", "periodic") == "box":
+        from studies.campaign1.box import box_specimen
+        p, spec, state = box_specimen(cfg["n_particles"], cfg["seed"], SpecimenCache.at(cfg["cache_dir"]),
+                                      cfg["threads"], quiet)
+        return spec, state, p
     p, spec, state = target_specimen(cfg["e_label"], cfg["mode"], cfg["n_particles"], cfg["seed"],
                                      SpecimenCache.at(cfg["cache_dir"]), cfg["threads"], quiet)
     return spec, state, p
 
 
 def make_simulation(spec, state, threads=1):
-    """Engine simulation for the cyclic stage: the specimen, the campaign-1 law, no local
-    damping, no gravity. With the engine state: exact contact history; without it (a
+    """Engine simulation for the cyclic stage: the specimen (its periodicity and walls), the
+    campaign-1 law, no local damping, no gravity. With the engine state: exact contact history; without it (a
     specimen from elsewhere): the specimen's contact table on the rebuilt pair list
     (studies.history_transfer). Time, step count, accumulators and energy totals start at
     zero (the path starts at t = 0)."""
     opt = ee.options(rolling=True, twisting=True, local_damping=0.0, threads=int(threads))
     sim = ee.simulation(spec.positions_m, spec.radii_m, spec.cell_H_m, material=CAMPAIGN.material(), options=opt,
-                        steps_per_cycle_N=STEPS_PER_CYCLE_N)
+                        steps_per_cycle_N=STEPS_PER_CYCLE_N, periodic=tuple(spec.periodic),
+                        walls=S.engine_walls(spec))
     st = dict(state if state is not None else state_with_history(sim, spec))
     st["time_s"] = 0.0
     st["step_count"] = 0

@@ -85,8 +85,9 @@ from studies.parameters import THESIS, Campaign, campaign, thesis_reference
 from studies.specimen.build import FAMILY_SIZES, build, family, quick_specimen
 from studies.specimen.cache import SpecimenCache
 from studies.specimen.cli import main
-from studies.specimen.files import (STATE_FORMAT, STATE_SUFFIX, EngineStateError, exact_state,
-                                    load_simulation, material_record, save_simulation, state_path_for)
+from studies.specimen.files import (STATE_FORMAT, STATE_SUFFIX, EngineStateError, engine_walls, exact_state,
+                                    load_simulation, material_record, save_simulation, specimen_walls,
+                                    state_path_for)
 from studies.specimen.procedure import (DEFAULT_PROCEDURE, KNOB_MAX, MU_R_MAX, PROCEDURE,
                                         PROCEDURE_VERSION, Procedure, cache_key, check_size, compaction_friction,
                                         engine_fingerprint, make_cloud, run_trial, specimen_radii, void_ratio)
@@ -97,10 +98,10 @@ from studies.specimen.yade_vtk import export_vtk, yade_round_trip
 
 __all__ = [
     "build", "cache_key", "Campaign", "campaign", "check_size", "compaction_friction", "DEFAULT_PROCEDURE",
-    "engine_fingerprint", "EngineStateError", "exact_state", "export_vtk", "family", "FAMILY_SIZES",
+    "engine_fingerprint", "engine_walls", "EngineStateError", "exact_state", "export_vtk", "family", "FAMILY_SIZES",
     "KNOB_MAX", "load_simulation", "load_trial_log", "main", "make_cloud", "make_specimen", "material_record",
     "MU_R_MAX", "PRIOR_KNOB_E", "PROCEDURE", "Procedure", "PROCEDURE_VERSION", "quick_specimen", "run_trial",
-    "save_simulation", "search_knob", "SearchFailed", "simulation_report", "specimen_radii",
+    "save_simulation", "specimen_walls", "search_knob", "SearchFailed", "simulation_report", "specimen_radii",
     "specimen_report_from_file", "SpecimenCache", "STATE_FORMAT", "state_path_for", "STATE_SUFFIX",
     "TargetUnreachable", "THESIS", "thesis_reference", "void_ratio", "yade_round_trip",
 ]

@@ -51,9 +51,51 @@ def material_record(camp: Campaign, sim) -> dict:
                        "dt_s": float(sim.dt_s), "damping_ratio": float(sim.damping_ratio)}}
 
 
+def specimen_walls(sim) -> list:
+    """The walls of a simulation in the specimen format (axis-aligned planes: axis, sense, position):
+    a cell face of an axis-aligned cell, or a plane whose normal is an axis. Others (tilted planes,
+    cylinders) have no place in the format and are refused."""
+    H = np.asarray(sim.cell_H_m)
+    out = []
+    for k, w in enumerate(sim.walls()):
+        if w["shape"] == "cell_face":
+            a = int(w["axis"])
+            if np.abs(H[:, a] - H[a, a] * np.eye(3)[a]).max() > 1e-12 * abs(H[a, a]):
+                raise ValueError(f"walls[{k}]: a cell face of a tilted cell is not an axis-aligned plane")
+            sense, pos = (1, 0.0) if int(w["side"]) == 0 else (-1, float(H[a, a]))
+        elif w["shape"] == "plane" and np.sort(np.abs(np.asarray(w["normal"])))[-2] == 0.0:
+            a = int(np.argmax(np.abs(np.asarray(w["normal"]))))
+            sense, pos = int(np.sign(w["normal"][a])), float(w["point_m"][a])
+        else:
+            raise ValueError(f"walls[{k}]: a {w['shape']} wall that is not axis-aligned has no place in a specimen file")
+        out.append({"axis": a, "sense": sense, "position_m": pos, "velocity_m_per_s": tuple(w["velocity_m_per_s"]),
+                    "young_Pa": float(w["young_Pa"]), "no_slip": bool(w["no_slip"]), "name": str(w["shape"])})
+    return out
+
+
+def engine_walls(spec: Specimen) -> list:
+    """engine_ext walls of a specimen file: cell faces where the file says so (name 'cell_face'),
+    planes otherwise."""
+    walls = []
+    for w in spec.walls:
+        E = w["young_Pa"] or 1e9
+        if w.get("name") == "cell_face":
+            walls.append(ee.cell_face_wall(w["axis"], 0 if w["sense"] > 0 else 1, young_Pa=E, no_slip=w["no_slip"],
+                                           no_roll=w["no_slip"]))
+        else:
+            n = np.zeros(3)
+            n[w["axis"]] = w["sense"] or 1
+            point = np.zeros(3)
+            point[w["axis"]] = w["position_m"]
+            walls.append(ee.plane_wall(point, n, young_Pa=E, no_slip=w["no_slip"], no_roll=w["no_slip"],
+                                       velocity_m_per_s=w["velocity_m_per_s"]))
+    return walls
+
+
 def save_simulation(sim, path, camp: Campaign, procedure: str = PROCEDURE, parameters: Optional[dict] = None,
                     seed: Optional[int] = None, with_state: bool = True) -> Path:
-    """Write sim to a dem-specimen file (+ the exact engine-state sidecar if with_state)."""
+    """Write sim to a dem-specimen file (+ the exact engine-state sidecar if with_state); its walls
+    as axis-aligned planes (specimen_walls), its periodicity as it is."""
     path = Path(path)
     state = sim.get_state()
     prov_extra = {}
@@ -66,7 +108,7 @@ def save_simulation(sim, path, camp: Campaign, procedure: str = PROCEDURE, param
                                                  "from material['engine'] and calls set_state (bitwise resume)"}
     spec = Specimen(positions_m=state["positions_m"], radii_m=np.asarray(sim.radii_m),
                     cell_H_m=state["cell_H_m"], velocities_m_per_s=state["velocities_m_per_s"],
-                    spins_rad_per_s=state["spins_rad_per_s"], periodic=(True, True, True),
+                    spins_rad_per_s=state["spins_rad_per_s"], periodic=tuple(sim.periodic), walls=specimen_walls(sim),
                     cell_L_per_s=np.asarray(sim.velocity_gradient_per_s), stress_Pa=np.asarray(sim.stress_Pa()),
                     material=material_record(camp, sim), contacts=history_from_state(state),
                     provenance=make_provenance(procedure, parameters or {}, seed=seed,
@@ -119,8 +161,6 @@ def load_simulation(path, threads: Optional[int] = None, exact: Optional[bool] =
     (studies.history_transfer.state_with_history: close, not bitwise). The specimen itself is
     verified by studies.specimen_io.load_specimen (SpecimenFileError on damage)."""
     spec = load_specimen(str(path))
-    if not all(spec.periodic) or spec.walls:
-        raise ValueError(f"{path}: load_simulation supports fully periodic specimens without walls")
     if spec.density_kg_m3 is not None and np.ptp(spec.density_kg_m3) > 0:
         raise ValueError(f"{path}: per-particle densities differ; engine_ext has one material")
     eng = spec.material.get("engine") or {}
@@ -130,7 +170,8 @@ def load_simulation(path, threads: Optional[int] = None, exact: Optional[bool] =
     if "gravity_m_per_s2" in o:
         o["gravity_m_per_s2"] = tuple(o["gravity_m_per_s2"])
     sim = ee.simulation(spec.positions_m, spec.radii_m, spec.cell_H_m, material=engine_material_from(spec.material),
-                        options=ee.options(**o), steps_per_cycle_N=float(eng.get("steps_per_cycle_N", 15.0)))
+                        options=ee.options(**o), steps_per_cycle_N=float(eng.get("steps_per_cycle_N", 15.0)),
+                        periodic=tuple(spec.periodic), walls=engine_walls(spec))
     if exact is None:
         exact = bool(spec.provenance.get("engine_state"))
     if exact:

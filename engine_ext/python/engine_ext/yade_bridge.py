@@ -139,10 +139,15 @@ def to_yade(sim, O=None, ids=None):
         s.vel = Vector3(*v_total[k])
         s.angVel = Vector3(*w[k])
     walls = sim.walls() if getattr(ids, "walls", None) else []
+    H = sim.cell_H_m
     for (bid, offset), wall in zip(getattr(ids, "walls", []), walls):
         s = O.bodies[bid].state
-        s.pos = Vector3(*(np.asarray(wall["point_m"]) + origin + offset))
-        s.vel = Vector3(*np.asarray(wall["velocity_m_per_s"]))
+        if wall["shape"] == "cell_face":  # a face of the cell: through the origin or the end of its cell vector
+            point = np.zeros(3) if int(wall["side"]) == 0 else H[:, int(wall["axis"])]
+        else:
+            point = np.asarray(wall["point_m"])
+            s.vel = Vector3(*np.asarray(wall["velocity_m_per_s"]))
+        s.pos = Vector3(*(point + origin + offset))
     if O.periodic:
         O.cell.hSize = Matrix3(*sim.cell_H_m.ravel())
 

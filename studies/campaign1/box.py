@@ -1,0 +1,108 @@
+"""Campaign 1 in the thesis's own boundary: a box of six frictionless walls that deforms with the
+strain path (each wall a face of the deformed box; the particles are not carried by the affine
+field, the walls push them).
+
+- The box specimen: studies.prepare.make_specimen in a box of six cell-face walls (E_b =
+  1e9 Pa, frictionless): a random cloud, isotropic compaction with mu = 0.1 to 50 kPa, then
+  K0 (lateral faces fixed, the top face's servo on p') to 100 kPa with the study friction. Its
+  void ratio is whatever that gives (the whole box, loose wall layers included); it is not
+  searched for a target e (the periodic specimens are, studies.specimen). Cached as a
+  dem-specimen file with its exact engine-state sidecar in <cache>/box/.
+- The box measures, appended to the periodic columns: the wall-force stress (the boundary
+  stress of the walls, -(1/V) sum f (x) x_c), the Love-Weber stress of the inner cube (the
+  particles whose centres lie in the central half of the box along each edge, in the box's
+  own coordinates, so the cube deforms with it) and the box volume against det F.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from studies import prepare
+from studies import specimen as S
+from studies import specimen_io
+from studies.campaign1.config import CAMPAIGN as C
+from studies.runner import Column
+
+BOX_PROCEDURE = "studies.campaign1.box (studies.prepare.make_specimen in a box of six cell-face walls)"
+BOX_PROCEDURE_VERSION = 1
+PREP = dict(mu_compaction=0.1, target_Pa=C.target_Pa, k0_on_mean_stress=True, local_damping=0.2,
+            box_wall_young_Pa=C.wall_young_Pa)
+INNER_CUBE = ((0.25, 0.25, 0.25), (0.75, 0.75, 0.75))  # fractional box coordinates: the central half
+
+_COMPONENTS = (("xx", 0, 0), ("yy", 1, 1), ("zz", 2, 2), ("xy", 0, 1), ("yz", 1, 2), ("zx", 2, 0))
+COLUMNS = ([Column(f"s{c}_wall_kPa", "kPa", f"wall-force stress sigma_{c}: -(1/V) sum over wall contacts of "
+                   "f (x) x_contact, symmetric, compression-positive") for c, _, _ in _COMPONENTS]
+           + [Column("p_wall_kPa", "kPa", "mean wall-force stress")]
+           + [Column(f"s{c}_cube_kPa", "kPa", f"Love-Weber sigma_{c} of the inner cube (particles with centres in "
+                     "the central half of the box along each edge, over the cube's volume)") for c, _, _ in _COMPONENTS]
+           + [Column("p_cube_kPa", "kPa", "mean Love-Weber stress of the inner cube"),
+              Column("n_cube", "-", "particles in the inner cube"),
+              Column("box_volume_rel", "-", "V / (det F V0) - 1: the box volume against the prescribed path")])
+
+
+def box_specimen_file(cache, n, seed):
+    return Path(cache.specimens) / "box" / f"c1box_n{int(n)}_s{int(seed)}.npz"
+
+
+def _usable(p, n, seed):
+    if not p.is_file():
+        return None, None, "not made yet"
+    try:
+        spec = specimen_io.load_specimen(str(p))
+        state = S.exact_state(p, spec)
+    except (specimen_io.SpecimenFileError, S.EngineStateError) as exc:
+        return None, None, f"unusable ({exc})"
+    prm = (spec.provenance or {}).get("parameters") or {}
+    if prm.get("box_procedure_version") != BOX_PROCEDURE_VERSION or prm.get("engine_build") != S.engine_fingerprint():
+        return None, None, "made by another procedure version or engine build"
+    if len(spec.radii_m) != int(n) or (spec.provenance or {}).get("seed") != int(seed):
+        return None, None, "another size or seed"
+    return spec, state, None
+
+
+def box_specimen(n, seed, cache, threads=1, quiet=False):
+    """(path, Specimen, exact engine state) of the campaign-1 box specimen of n particles, made on
+    first use (see the module's text) and kept in <cache>/box/."""
+    from studies.campaign1.specimens import FileLock, _lock_path, log
+    p = box_specimen_file(cache, n, seed)
+    spec, state, why = _usable(p, n, seed)
+    if spec is not None:
+        return p, spec, state
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(_lock_path(p)):
+        spec, state, why = _usable(p, n, seed)
+        if spec is not None:
+            return p, spec, state
+        log(f"[box specimen] {p}: {why}; making a {n}-particle campaign-1 specimen in a box of six walls", quiet)
+        t0 = time.perf_counter()
+        sim, rec = prepare.make_specimen(n=int(n), diameter_m=C.diameter_m, young_Pa=C.young_Pa,
+                                         density_kg_m3=C.density_kg_m3, mu=C.mu, mu_rolling=C.mu_rolling,
+                                         restitution=C.restitution, seed=int(seed), threads=int(threads),
+                                         quiet=quiet, **PREP)
+        rec = {k: v for k, v in rec.items() if k != "timestep"}
+        s = np.asarray(sim.stress_Pa())
+        rec.update(K0=float((s[0, 0] + s[1, 1]) / (2 * s[2, 2])), p_Pa=float(np.trace(s) / 3),
+                   box_procedure_version=BOX_PROCEDURE_VERSION, engine_build=S.engine_fingerprint(), campaign=1,
+                   wall_time_s=time.perf_counter() - t0)
+        S.save_simulation(sim, p, C, procedure=BOX_PROCEDURE, parameters=rec, seed=int(seed))
+        spec, state, why = _usable(p, n, seed)
+        if spec is None:
+            raise RuntimeError(f"{p}: the box specimen just made is not usable: {why}")
+        log(f"[box specimen] saved {p}: e = {rec['e']:.4f}, K0 = {rec['K0']:.3f}, p' = {rec['p_Pa'] / 1e3:.2f} kPa "
+            f"({rec['wall_time_s']:.0f} s)", quiet)
+        return p, spec, state
+
+
+def measure_row(sim, V0_m3):
+    """The box columns (COLUMNS) now. The strain paths are isochoric: det F = 1."""
+    wall = np.asarray(sim.boundary_stress_Pa())
+    cube = sim.region_stress(*INNER_CUBE)
+    sc = np.asarray(cube["stress_Pa"])
+    sc = 0.5 * (sc + sc.T)
+    row = [wall[i, j] / 1e3 for _, i, j in _COMPONENTS] + [np.trace(wall) / 3e3]
+    row += [sc[i, j] / 1e3 for _, i, j in _COMPONENTS] + [np.trace(sc) / 3e3, float(cube["n_particles"])]
+    row.append(sim.volume_m3 / V0_m3 - 1.0)
+    return row
