@@ -170,3 +170,18 @@ def test_crossengine_first_step_forces():
     assert r["only_engine"] == 0 and r["only_yade"] == 0 and r["n_common"] > 100
     assert r["first_step_max_rel_force_diff"] < 1e-6
     assert r["max_moment_diff_after_Rr_correction"] < 1e-9
+
+
+# ---------------------------------------------------------------------------------------
+# walls (verify/walls.py)
+# ---------------------------------------------------------------------------------------
+def test_walls_check_passes_its_own_derivations():
+    """verify's walls check, quick: wall restitution equals the pair's at the same N and phase
+    (1e-9) and Eq. 3.12 within 2.5 % (N = 15) / 0.05 % (N = 100); sliding ends at 5/7 v0 (0.5 %)
+    after 2 v0/(7 mu g) (2 %); the rolling limit stops a spin in omega0 I/(mu_r R F_n) (3 %); the
+    energy balance with a moving lid closes to 0.5 % of the boundary work; the box keeps its
+    volume to 1e-12; the wall servo reaches its target (0.5 %)."""
+    from verify import walls as W
+    out = W.walls(quick=True)
+    bad = [a for a in out["assertions"] if not a["ok"]]
+    assert not bad, bad

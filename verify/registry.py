@@ -31,7 +31,7 @@ import time
 import traceback
 
 CHECK_NAMES = ("restitution", "timestep", "inertial", "isostatic", "wavepaths",
-               "crossengine", "hardcases", "speed")
+               "crossengine", "hardcases", "speed", "walls")
 
 # Parts each check is expected to have; a missing one is reported "not available".
 EXPECTED_PARTS = {
@@ -43,12 +43,13 @@ EXPECTED_PARTS = {
     "crossengine": ("main",),
     "hardcases": ("main",),
     "speed": ("main",),
+    "walls": ("main",),
 }
 
 THEORY_MODULES = ("verify.restitution_theory", "verify.timestep_theory", "verify.inertial",
                   "verify.isostatic", "verify.wavepaths")
 # Modules written by others (engine side).  Import failures are recorded, not raised.
-OPTIONAL_MODULES = ["verify.engine_checks"]
+OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls"]
 
 _REGISTRY: dict = {}          # name -> {part: {"fn", "description", "module"}}
 _UNAVAILABLE: dict = {}       # module name -> reason
