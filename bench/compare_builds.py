@@ -62,6 +62,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--json", default=None)
+    ap.add_argument("--results", default=None, help="also write a Markdown summary here")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--pack", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -92,6 +93,24 @@ def main(argv=None):
     print(json.dumps(out, indent=2))
     if a.json:
         Path(a.json).write_text(json.dumps(out, indent=2))
+    if a.results:
+        Path(a.results).write_text(markdown(out))
+
+
+def markdown(o):
+    f = lambda v: ", ".join(f"{x / 1e6:.3f}" for x in v)  # noqa: E731
+    return "\n".join([
+        "# Two engine builds on the bench case", "",
+        f"Command: `/usr/bin/python3 -m bench.compare_builds {o['old']} {o['new']} --repeat {o['repeat']} "
+        f"--steps {o['steps']} --threads {o['threads']}`. Both builds ran the bench's 2000-sphere K0 specimen "
+        "(`python3 -m bench`), CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on, "
+        "in fresh subprocesses, alternating old and new; figures are medians of that one run.", "",
+        "| build | median M particle-steps/s | all runs |", "|---|---|---|",
+        f"| old: `{o['old']}` | {o['median_pps_old'] / 1e6:.3f} | {f(o['all_pps_old'])} |",
+        f"| new: `{o['new']}` | {o['median_pps_new'] / 1e6:.3f} | {f(o['all_pps_new'])} |", "",
+        f"- new / old: **{o['ratio_new_over_old']:.3f}**",
+        f"- largest difference of the stress after the run: {o['stress_max_abs_diff_Pa']:.3g} Pa "
+        "(0: the same physics to the last bit)", ""])
 
 
 if __name__ == "__main__":

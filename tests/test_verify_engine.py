@@ -1,4 +1,4 @@
-"""Small versions of the engine checks (verify/engine_checks.py), asserting physical facts
+"""Small versions of the engine checks (verify/checks_*.py, walls.py), asserting physical facts
 with stated tolerances. Run: /usr/bin/python3 -m pytest -q tests/test_verify_engine.py
 (about 30 s on 2 cores with a warm cache under /tmp/dem_verify_cache; the first run makes a
 200-particle specimen and a 120-particle jammed packing, about 15 s more). The YADE test is
