@@ -232,7 +232,6 @@ WallState decode_wall(const double* s, const double* c, size_t k) {
 
 StateMap save_state(const Simulation& s) {
   StateMap m;
-  const long n = static_cast<long>(s.P.size());
   put_int(m, "state_version", kStateVersion);
   put(m, "positions_m", s.P.x);
   put(m, "velocities_m_per_s", s.P.v);
@@ -328,7 +327,6 @@ StateMap save_state(const Simulation& s) {
   put(m, "wall_contact_tangential_force_N", wft);
   put(m, "wall_contact_rolling_moment_Nm", wmr);
   put(m, "wall_contact_force_on_particle_N", wc.force_on_particle);
-  (void)n;
   return m;
 }
 
