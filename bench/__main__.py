@@ -95,7 +95,7 @@ def machine():
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python3 -m bench", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("--json", default=None)
     ap.add_argument("--steps", type=int, default=20000, help="engine_ext steps per timing run")
     ap.add_argument("--yade-steps", type=int, default=4000)

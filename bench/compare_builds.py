@@ -4,7 +4,7 @@
         [--steps N] [--repeat K] [--threads T] [--json PATH]
 
 Each build is a folder holding the engine_ext package (e.g. build/python of a checkout of an
-older commit). Both run the bench's case (the 2000-sphere K0 specimen of `python3 -m bench`,
+older commit). Both run the bench's case (the 2000-sphere K0 specimen of `/usr/bin/python3 -m bench`,
 CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on) in fresh
 subprocesses, alternating OLD, NEW, OLD, NEW ... K times, so that the noise of a shared machine
 falls on both alike; the ratio of the medians is reported with every value. Each run also
@@ -55,7 +55,7 @@ def _spawn(build, pack_path, steps, threads):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python3 -m bench.compare_builds", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m bench.compare_builds", description=__doc__.split("\n\n")[0])
     ap.add_argument("old", nargs="?")
     ap.add_argument("new", nargs="?", default=str(ROOT / "build" / "python"))
     ap.add_argument("--steps", type=int, default=20000)
@@ -103,7 +103,7 @@ def markdown(o):
         "# Two engine builds on the bench case", "",
         f"Command: `/usr/bin/python3 -m bench.compare_builds {o['old']} {o['new']} --repeat {o['repeat']} "
         f"--steps {o['steps']} --threads {o['threads']}`. Both builds ran the bench's 2000-sphere K0 specimen "
-        "(`python3 -m bench`), CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on, "
+        "(`/usr/bin/python3 -m bench`), CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on, "
         "in fresh subprocesses, alternating old and new; figures are medians of that one run.", "",
         "| build | median M particle-steps/s | all runs |", "|---|---|---|",
         f"| old: `{o['old']}` | {o['median_pps_old'] / 1e6:.3f} | {f(o['all_pps_old'])} |",

@@ -8,7 +8,7 @@ from . import registry
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="python3 -m verify",
+    ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m verify",
                                  description="Run verification checks of the DEM framework.")
     ap.add_argument("checks", nargs="*", metavar="CHECK",
                     help=f"checks to run (default: all): {', '.join(registry.CHECK_NAMES)}")

@@ -2,13 +2,13 @@
 
 Command line (compression-positive stresses, SI units in files, kPa in reports)::
 
-    python3 -m studies.specimen --campaign 1 --e 0.79 --n 2000 --out FILE.npz [--report R.json]
+    /usr/bin/python3 -m studies.specimen --campaign 1 --e 0.79 --n 2000 --out FILE.npz [--report R.json]
                                 [--seed S] [--threads T] [--poly] [--quiet]
-    python3 -m studies.specimen family --campaign 1 --e 0.79 --out DIR [--sizes 1000,2000,...]
-    python3 -m studies.specimen report FILE.npz [--out R.json]      # report of a saved specimen
-    python3 -m studies.specimen yade FILE.npz OUT.yade.gz          # YADE scene, O.save, read back, compare
-    python3 -m studies.specimen vtk FILE.npz BASE [--binary]        # ParaView files BASE_spheres.vtk, BASE_cell.vtk
-    python3 -m studies.specimen quick --campaign 1 --e 0.79         # cached ~2000-particle specimen
+    /usr/bin/python3 -m studies.specimen family --campaign 1 --e 0.79 --out DIR [--sizes 1000,2000,...]
+    /usr/bin/python3 -m studies.specimen report FILE.npz [--out R.json]      # report of a saved specimen
+    /usr/bin/python3 -m studies.specimen yade FILE.npz OUT.yade.gz          # YADE scene, O.save, read back, compare
+    /usr/bin/python3 -m studies.specimen vtk FILE.npz BASE [--binary]        # ParaView files BASE_spheres.vtk, BASE_cell.vtk
+    /usr/bin/python3 -m studies.specimen quick --campaign 1 --e 0.79         # cached ~2000-particle specimen
 
 `--n 16672 --e 0.79` (campaign 1) gives the thesis-size specimen.
 

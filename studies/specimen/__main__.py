@@ -1,4 +1,4 @@
-"""python3 -m studies.specimen ... (studies/specimen/cli.py)."""
+"""/usr/bin/python3 -m studies.specimen ... (studies/specimen/cli.py)."""
 from studies.specimen.cli import main
 
 raise SystemExit(main())

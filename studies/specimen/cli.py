@@ -1,4 +1,4 @@
-"""Command line of studies.specimen (`python3 -m studies.specimen ...`; see its docstring)."""
+"""Command line of studies.specimen (`/usr/bin/python3 -m studies.specimen ...`; see its docstring)."""
 from __future__ import annotations
 
 import argparse
@@ -15,7 +15,7 @@ from studies.specimen_io import SpecimenFileError
 
 
 def _make_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="python3 -m studies.specimen",
+    ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen",
                                  description="K0-consolidated periodic specimen at a target void ratio "
                                              "(subcommands: family, report, yade, vtk, quick)")
     ap.add_argument("--campaign", type=int, choices=(1, 2, 3), required=True)
@@ -39,7 +39,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     cache = SpecimenCache.default()     # results/specimens (STUDIES_SPECIMEN_CACHE moves the trials)
     try:
         if cmd == "family":
-            ap = argparse.ArgumentParser(prog="python3 -m studies.specimen family")
+            ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen family")
             ap.add_argument("--campaign", type=int, choices=(1, 2, 3), required=True)
             ap.add_argument("--e", type=float, required=True)
             ap.add_argument("--out", required=True, help="output folder")
@@ -53,7 +53,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                          threads=a.threads, poly=a.poly, quiet=a.quiet, cache=cache)
             print(json.dumps(jsonable(res), indent=1))
         elif cmd == "report":
-            ap = argparse.ArgumentParser(prog="python3 -m studies.specimen report")
+            ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen report")
             ap.add_argument("path")
             ap.add_argument("--out")
             a = ap.parse_args(argv[1:])
@@ -62,20 +62,20 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             if a.out:
                 write_json(a.out, rep)
         elif cmd == "yade":
-            ap = argparse.ArgumentParser(prog="python3 -m studies.specimen yade")
+            ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen yade")
             ap.add_argument("path")
             ap.add_argument("yade_out", help="scene file (.yade.gz or .xml)")
             a = ap.parse_args(argv[1:])
             print(json.dumps(jsonable(yade_round_trip(a.path, a.yade_out)), indent=1))
         elif cmd == "vtk":
-            ap = argparse.ArgumentParser(prog="python3 -m studies.specimen vtk")
+            ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen vtk")
             ap.add_argument("path")
             ap.add_argument("base")
             ap.add_argument("--binary", action="store_true")
             a = ap.parse_args(argv[1:])
             print("\n".join(export_vtk(a.path, a.base, a.binary)))
         elif cmd == "quick":
-            ap = argparse.ArgumentParser(prog="python3 -m studies.specimen quick")
+            ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen quick")
             ap.add_argument("--campaign", type=int, choices=(1, 2, 3), required=True)
             ap.add_argument("--e", type=float, required=True)
             ap.add_argument("--n", type=int, default=2000)
