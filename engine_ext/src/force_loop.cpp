@@ -165,10 +165,12 @@ EE_FLATTEN StepSums wall_forces(Particles& P, std::vector<WallState>& walls, Wal
                      const Material& mat, double eta, double dt) {
   StepSums sums;
   const double inv_dt = 1.0 / dt;
+  std::vector<WallPlacement> at;
   for (auto& ws : walls) {
     ws.force_on_wall_N.setZero();
     ws.normal_force_N = 0.0;
     ws.stiffness_N_per_m = 0.0;
+    at.push_back(wall_placement(ws, cell));
   }
   // Serial: few particles touch a wall, and the list's fixed order keeps results reproducible.
   for (size_t q = 0; q < list.size(); ++q) {
@@ -181,7 +183,7 @@ EE_FLATTEN StepSums wall_forces(Particles& P, std::vector<WallState>& walls, Wal
     const ContactConstants c = mix_wall(mat, eta, r, P.mass_kg[p], w.young_Pa, w.mu, w.mu_rolling, w.no_slip,
                                         w.no_roll);
     ContactGeometry g;
-    if (!wall_contact_geometry(ws, cell, P.x[p], P.v[p], P.w[p], r, dt, g)) {
+    if (!wall_contact_geometry(ws, at[list.wall[q]], cell, P.x[p], P.v[p], P.w[p], r, dt, g)) {
       add_energy<ENERGY>(sums, end_contact<ROLLING, ENERGY>(c, h, f_prev, [&] { return g; }));
       list.force_on_particle[q].setZero();
       continue;

@@ -9,6 +9,14 @@
 
 namespace ee {
 
+namespace {
+std::vector<WallPlacement> placements(const Simulation& sim) {
+  std::vector<WallPlacement> at;
+  for (const auto& w : sim.walls) at.push_back(wall_placement(w, sim.cell));
+  return at;
+}
+}  // namespace
+
 ContactStats contact_stats(const Simulation& sim) {
   const auto& P = sim.P;
   const auto& pairs = sim.pairs;
@@ -108,13 +116,14 @@ EnergyState energy_state(const Simulation& sim) {
     }
   }
   const auto& wc = sim.wall_contacts;
+  const std::vector<WallPlacement> at = placements(sim);
   for (size_t q = 0; q < wc.size(); ++q) {
     const ContactHistory& h = wc.history[q];
     if (!h.active) continue;
     const int p = wc.particle[q];
     const Wall& w = sim.walls[wc.wall[q]].wall;
     const double r = P.radius_m[p];
-    const double s = wall_overlap_m(w, sim.cell, P.x[p], r);
+    const double s = wall_overlap_m(w, at[wc.wall[q]], P.x[p], r);
     if (s <= 0) continue;
     const ContactConstants c = mix_wall(sim.material, sim.damping_ratio, r, P.mass_kg[p], w.young_Pa, w.mu,
                                         w.mu_rolling, w.no_slip, w.no_roll);
@@ -172,12 +181,12 @@ RegionStress region_stress(const Simulation& sim, const Region& reg) {
     if (inside[j]) sum -= pr.force_on_i[p] * ((P.radius_m[j] - 0.5 * s) * n).transpose();
   }
   const auto& wc = sim.wall_contacts;
+  const std::vector<WallPlacement> at = placements(sim);
   for (size_t q = 0; q < wc.size(); ++q) {
     const int p = wc.particle[q];
     if (!wc.history[q].active || !inside[p]) continue;
-    ContactGeometry g;  // its branch: the centre to the contact point
-    wall_contact_geometry(sim.walls[wc.wall[q]], sim.cell, P.x[p], P.v[p], P.w[p], P.radius_m[p], sim.dt_prev_s, g);
-    sum -= wc.force_on_particle[q] * (g.lever1_m() * g.n()).transpose();
+    const Vec3 arm = wall_contact_arm_m(sim.walls[wc.wall[q]].wall, at[wc.wall[q]], P.x[p], P.radius_m[p]);
+    sum -= wc.force_on_particle[q] * arm.transpose();
   }
   out.stress_Pa = sum / out.volume_m3;
   return out;
@@ -190,12 +199,12 @@ Mat3 boundary_stress(const Simulation& sim) {
   Mat3 sum = Mat3::Zero();
   const auto& wc = sim.wall_contacts;
   const auto& P = sim.P;
+  const std::vector<WallPlacement> at = placements(sim);
   for (size_t q = 0; q < wc.size(); ++q) {
     if (!wc.history[q].active) continue;
     const int p = wc.particle[q];
-    ContactGeometry g;
-    wall_contact_geometry(sim.walls[wc.wall[q]], sim.cell, P.x[p], P.v[p], P.w[p], P.radius_m[p], sim.dt_prev_s, g);
-    sum -= wc.force_on_particle[q] * (P.x[p] + g.lever1_m() * g.n()).transpose();
+    const Vec3 arm = wall_contact_arm_m(sim.walls[wc.wall[q]].wall, at[wc.wall[q]], P.x[p], P.radius_m[p]);
+    sum -= wc.force_on_particle[q] * (P.x[p] + arm).transpose();
   }
   const Mat3 s = sum / sim.volume_m3();
   return 0.5 * (s + s.transpose());

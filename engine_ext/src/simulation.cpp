@@ -137,12 +137,13 @@ void Simulation::validate_walls(const std::vector<WallState>& ws, bool check_pos
   // No wall may cut through a particle at the start.
   for (size_t k = 0; check_positions && k < ws.size(); ++k) {
     const Wall& w = ws[k].wall;
+    const WallPlacement at = wall_placement(ws[k], cell);
     for (size_t p = 0; p < P.size(); ++p) {
       const double r = P.radius_m[p];
       if (w.shape == WallShape::cylinder) {
         const Vec3 d = P.x[p] - w.point_m;
         const double axial = d.dot(w.normal);
-        if (axial >= 0 && axial <= w.length_m && (d - axial * w.normal).norm() >= w.radius_m)
+        if (axial >= 0 && axial <= w.length_m && across_axis(d, w.normal).norm() >= w.radius_m)
           throw InputError("positions_m[" + std::to_string(p) + "] lies outside the cylinder " + wall_name(k) +
                            " within its height");
       } else if (w.shape == WallShape::plane && (P.x[p] - w.point_m).dot(w.normal) <= 0) {
@@ -150,7 +151,7 @@ void Simulation::validate_walls(const std::vector<WallState>& ws, bool check_pos
                          " (point " + std::to_string(w.point_m[0]) + ", " + std::to_string(w.point_m[1]) + ", " +
                          std::to_string(w.point_m[2]) + " m)");
       }
-      const double s = wall_overlap_m(w, cell, P.x[p], r);
+      const double s = wall_overlap_m(w, at, P.x[p], r);
       if (s / (2 * r) > kStartWallOverlapRatio)
         throw InputError("positions_m[" + std::to_string(p) + "]: " + wall_name(k) + " cuts through the particle (s/d = " +
                          std::to_string(s / (2 * r)) + "; allowed at the start: [0, " +

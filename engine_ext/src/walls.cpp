@@ -57,58 +57,54 @@ FacePlane cell_face_plane(const Mat3& H, const Mat3& H_inv, int axis, int side) 
 
 namespace {
 
-// Signed distance of x from the wall's surface (>= 0 on the particle side), and the unit normal
-// pointing from the surface into the particle side, for the wall geometry `w` placed at
-// `point` (plane, cylinder) or given by H (cell faces). in_reach false: outside a cylinder's
-// height or radius (no contact possible).
+// Signed distance of x from the wall's surface (>= 0 on the particle side) and the unit normal
+// pointing from the surface into the particle side, for the surface placed at (point, normal).
+// in_reach false: outside a cylinder's height or radius (no contact possible).
 struct Surface {
   double gap_m;
   Vec3 normal;  // into the particle side
   bool in_reach;
 };
 
-Surface surface_at(const Wall& w, const Vec3& point, const Mat3& H, const Mat3& H_inv, const Vec3& x) {
-  switch (w.shape) {
-    case WallShape::plane:
-      return {(x - point).dot(w.normal), w.normal, true};
-    case WallShape::cell_face: {
-      const FacePlane f = cell_face_plane(H, H_inv, w.axis, w.side);
-      return {(x - f.point_m).dot(f.normal), f.normal, true};
-    }
-    case WallShape::cylinder: {
-      const Vec3 d = x - point;
-      const double axial = d.dot(w.normal);
-      const Vec3 radial = d - axial * w.normal;
-      const double rho = radial.norm();
-      const bool inside = axial >= 0.0 && axial <= w.length_m && rho < w.radius_m && rho > 0.0;
-      return {w.radius_m - rho, inside ? Vec3(-radial / rho) : Vec3(Vec3::Zero()), inside};
-    }
-  }
-  return {0.0, Vec3::Zero(), false};
+Surface surface_at(const Wall& w, const Vec3& point, const Vec3& normal, const Vec3& x) {
+  if (w.shape != WallShape::cylinder) return {(x - point).dot(normal), normal, true};  // plane, cell face
+  const Vec3 d = x - point;
+  const double axial = d.dot(normal);
+  const Vec3 radial = across_axis(d, normal);
+  const double rho = radial.norm();
+  const bool inside = axial >= 0.0 && axial <= w.length_m && rho < w.radius_m && rho > 0.0;
+  return {w.radius_m - rho, inside ? Vec3(-radial / rho) : Vec3(Vec3::Zero()), inside};
 }
 
 }  // namespace
 
-double wall_overlap_m(const Wall& w, const PeriodicCell& cell, const Vec3& x, double r) {
-  const Surface s = surface_at(w, w.point_m, cell.H(), cell.H_inv(), x);
+WallPlacement wall_placement(const WallState& ws, const PeriodicCell& cell) {
+  const Wall& w = ws.wall;
+  if (w.shape != WallShape::cell_face) return {w.point_m, ws.point_prev_m, w.normal, w.normal};
+  const FacePlane now = cell_face_plane(cell.H(), cell.H_inv(), w.axis, w.side);
+  const FacePlane before = cell_face_plane(cell.step_map_inv() * cell.H(), cell.H_inv() * cell.step_map(), w.axis,
+                                           w.side);
+  return {now.point_m, before.point_m, now.normal, before.normal};
+}
+
+double wall_overlap_m(const Wall& w, const WallPlacement& at, const Vec3& x, double r) {
+  const Surface s = surface_at(w, at.point_now, at.normal_now, x);
   return s.in_reach ? r - s.gap_m : 0.0;
 }
 
-bool wall_contact_geometry(const WallState& ws, const PeriodicCell& cell, const Vec3& x, const Vec3& v,
-                           const Vec3& spin, double r, double dt, ContactGeometry& g) {
+Vec3 wall_contact_arm_m(const Wall& w, const WallPlacement& at, const Vec3& x, double r) {
+  const Surface s = surface_at(w, at.point_now, at.normal_now, x);
+  return (r - 0.5 * std::max(r - s.gap_m, 0.0)) * Vec3(-s.normal);
+}
+
+bool wall_contact_geometry(const WallState& ws, const WallPlacement& at, const PeriodicCell& cell, const Vec3& x,
+                           const Vec3& v, const Vec3& spin, double r, double dt, ContactGeometry& g) {
   const Wall& w = ws.wall;
   const Mat3& Einv = cell.particle_map_inv();
   const bool affine = !Einv.isIdentity(0.0);
   const Vec3 x_old = affine ? Vec3(Einv * (x - dt * v)) : Vec3(x - dt * v);
-  const Surface now = surface_at(w, w.point_m, cell.H(), cell.H_inv(), x);
-  // The surface one step ago: the previous point, or the cell before the last step map.
-  Surface before;
-  if (w.shape == WallShape::cell_face) {
-    const Mat3 H_old = cell.step_map_inv() * cell.H();
-    before = surface_at(w, w.point_m, H_old, cell.H_inv() * cell.step_map(), x_old);
-  } else {
-    before = surface_at(w, ws.point_prev_m, cell.H(), cell.H_inv(), x_old);
-  }
+  const Surface now = surface_at(w, at.point_now, at.normal_now, x);
+  const Surface before = surface_at(w, at.point_before, at.normal_before, x_old);
   g.overlap_ = r - now.gap_m;
   g.overlap_prev_ = r - before.gap_m;
   g.n_ = -now.normal;  // from the particle towards the wall
@@ -133,15 +129,15 @@ void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell
   size_t old = 0;
   for (size_t k = 0; k < walls.size(); ++k) {
     const Wall& w = walls[k].wall;
+    const WallPlacement at = wall_placement(walls[k], cell);
     for (size_t p = 0; p < x.size(); ++p) {
       const double r = radii[p];
       bool candidate;
       if (w.shape == WallShape::cylinder) {  // radially within reach, at any height (it moves along its axis)
-        const Vec3 d = x[p] - w.point_m;
-        const double rho = (d - d.dot(w.normal) * w.normal).norm();
+        const double rho = across_axis(x[p] - w.point_m, w.normal).norm();
         candidate = rho > w.radius_m - r - skin_m && rho < w.radius_m;
       } else {
-        candidate = surface_at(w, w.point_m, cell.H(), cell.H_inv(), x[p]).gap_m < r + skin_m;
+        candidate = surface_at(w, at.point_now, at.normal_now, x[p]).gap_m < r + skin_m;
       }
       if (!candidate) continue;
       next.wall.push_back(static_cast<int>(k));
@@ -165,7 +161,7 @@ double wall_drift_since_build_m(const WallState& ws, const Mat3& H, const Mat3& 
     case WallShape::plane:
       return std::abs(d.dot(w.normal));
     case WallShape::cylinder:
-      return (d - d.dot(w.normal) * w.normal).norm();
+      return across_axis(d, w.normal).norm();
     case WallShape::cell_face: {
       // A face point H s (s in [0,1]^3) moved by (H - H_b) s: at most the sum of the column moves.
       double bound = 0.0;

@@ -83,18 +83,31 @@ struct WallContactList {
   size_t size() const { return wall.size(); }
 };
 
-// The plane of a cell face now (from H) and one step ago (from E^-1 H): unit normal into the
-// cell and a point on it.
+// The part of d across a unit axis (a cylinder's radial vector).
+inline Vec3 across_axis(const Vec3& d, const Vec3& axis) { return d - d.dot(axis) * axis; }
+
+// The plane of a cell face, from H and H^-1: unit normal into the cell and a point on it.
 struct FacePlane { Vec3 normal, point_m; };
 FacePlane cell_face_plane(const Mat3& H, const Mat3& H_inv, int axis, int side);
 
+// Where a wall's surface is now and was one step ago, computed once per wall and step (a cell
+// face's plane from H now and from E^-1 H before), so the contacts do not each recompute it.
+struct WallPlacement {
+  Vec3 point_now, point_before;    // plane, cell face: a point on it; cylinder: its lower rim's centre
+  Vec3 normal_now, normal_before;  // plane, cell face: unit normal into the particle side; cylinder: its axis
+};
+WallPlacement wall_placement(const WallState& w, const PeriodicCell& cell);
+
 // Geometry of particle (x, v fluctuating, spin, radius r) against one wall, over the last
 // step. Returns false (g filled as far as known) when it is not touching.
-bool wall_contact_geometry(const WallState& w, const PeriodicCell& cell, const Vec3& x, const Vec3& v,
-                           const Vec3& spin, double r, double dt, ContactGeometry& g);
+bool wall_contact_geometry(const WallState& w, const WallPlacement& at, const PeriodicCell& cell, const Vec3& x,
+                           const Vec3& v, const Vec3& spin, double r, double dt, ContactGeometry& g);
 
 // Overlap of a particle with a wall now (<= 0: apart or out of the wall's reach).
-double wall_overlap_m(const Wall& w, const PeriodicCell& cell, const Vec3& x, double r);
+double wall_overlap_m(const Wall& w, const WallPlacement& at, const Vec3& x, double r);
+
+// A wall contact's arm now: from the particle's centre to the contact point (the middle of the overlap).
+Vec3 wall_contact_arm_m(const Wall& w, const WallPlacement& at, const Vec3& x, double r);
 
 // Candidates within r + skin of each wall (cylinders: radially, whatever the height), history
 // carried from `old`.
