@@ -18,31 +18,24 @@ import os
 import statistics
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-GAMMA0, FREQ_HZ = 0.01, 5.0
-MATERIAL = dict(young_Pa=1e9, density_kg_m3=2650.0, mu=0.5, mu_rolling=0.3, restitution=0.3)
 
 
 def worker(build, pack_path, steps, threads):
-    """Runs in a subprocess whose PYTHONPATH puts `build` first (ahead of the .pth of setup)."""
+    """Runs in a subprocess whose PYTHONPATH puts `build` first (ahead of the .pth of setup): the
+    bench's own engine run (bench.__main__.engine_run: its material, load and warm-up)."""
     import engine_ext as ee
     if Path(ee.__file__).resolve().parent.parent != Path(build).resolve():
         raise RuntimeError(f"engine_ext came from {ee.__file__}, not from {build}")
+    from bench.__main__ import engine_run
     pk = np.load(pack_path)
-    x, r, H = pk["positions_m"], pk["radii_m"], pk["cell_H_m"]
-    sim = ee.simulation(x, r, H, material=ee.material(**MATERIAL), options=ee.options(threads=threads))
-    sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
-    sim.run(200)
-    t0 = time.perf_counter()
-    sim.run(steps)
-    wall = time.perf_counter() - t0
-    return dict(pps=len(r) * steps / wall, wall_s=wall, engine=ee.__file__,
-                stress_Pa=np.asarray(sim.stress_Pa()).tolist())
+    res = engine_run(pk["positions_m"], pk["radii_m"], pk["cell_H_m"], steps, threads)
+    return dict(pps=res["pps"], wall_s=res["wall_s"], engine=ee.__file__, stress_Pa=[[v * 1e3 for v in row]
+                                                                                        for row in res["stress_kPa"]])
 
 
 def _spawn(build, pack_path, steps, threads):

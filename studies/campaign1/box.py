@@ -24,6 +24,7 @@ from studies import prepare
 from studies import specimen as S
 from studies import specimen_io
 from studies.campaign1.config import CAMPAIGN as C
+from studies.campaign1.specimens import FileLock, _lock_path, log
 from studies.runner import Column
 
 BOX_PROCEDURE = "studies.campaign1.box (studies.prepare.make_specimen in a box of six cell-face walls)"
@@ -66,7 +67,6 @@ def _usable(p, n, seed):
 def box_specimen(n, seed, cache, threads=1, quiet=False):
     """(path, Specimen, exact engine state) of the campaign-1 box specimen of n particles, made on
     first use (see the module's text) and kept in <cache>/box/."""
-    from studies.campaign1.specimens import FileLock, _lock_path, log
     p = box_specimen_file(cache, n, seed)
     spec, state, why = _usable(p, n, seed)
     if spec is not None:
