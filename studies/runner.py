@@ -6,7 +6,8 @@ A campaign gives a `Study` (its columns, its measures, its controller, what it k
 outputs and what it writes at the end); `run(sim, study, outdir, ...)` drives the engine:
 
     output k (k = 1, 2, ...) is taken at step round(k * interval_s / dt_s), the engine
-    stopping earlier when its controller says so (liquefaction, a strain target, ...);
+    stopping earlier when its controller says so (liquefaction, a strain target, ...), or
+    the study after an output (`Study.stop_reason`: a heap at rest, ...);
     every `checkpoint_every` outputs (and after `checkpoint_wall_s` of wall time) the
     engine state, the rows so far and the study's own state go atomically to
     OUT/checkpoint.npz (engine_ext.state_io); a rerun resumes from it bit for bit, a
@@ -99,6 +100,11 @@ class Study:
 
     def after_output(self, sim, k: int, rows: list, stop: str) -> None:
         """Called after output k was measured (k = 0 is the state before loading)."""
+
+    def stop_reason(self, sim, k: int, rows: list) -> Optional[str]:
+        """A reason to end the run after output k that the engine cannot see (a heap at rest,
+        a phase programme done), or None to go on. Called after after_output."""
+        return None
 
     def progress(self, sim, row) -> str:
         return f"t = {float(sim.time_s):.6g} s"
@@ -248,6 +254,8 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
             except Exception as exc:  # the bridge is optional: report once and go on without it
                 _log(f"[yade] bridge failed ({type(exc).__name__}: {exc}); no more O.bodies updates", quiet)
                 bridge_ok = False
+        if stop == "steps_done":
+            stop = study.stop_reason(sim, k, rows) or "steps_done"
         if stop != "steps_done":
             break
         if next_prog is not None and (float(sim.time_s) >= next_prog - 0.5 * T or k == n_max):

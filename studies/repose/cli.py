@@ -1,0 +1,132 @@
+"""The command line of studies/angle_of_repose.py, the same from /usr/bin/python3, from
+yade [-n -x] and under yade-batch (studies/tables/angle_of_repose.table: a row gives the
+options). Refused options exit with status 2 and a one-line message naming the parameter and
+the allowed range."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from studies import REPO_ROOT as ROOT
+from studies.repose import report
+from studies.repose.config import SWEEP_MU_ROLLING, THESIS_ANGLE_DEG, run_config
+from studies.repose.run import run_scene
+
+
+def in_yade():
+    import builtins
+    return "yade" in sys.modules and hasattr(builtins, "O")
+
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="studies/angle_of_repose.py", description=(
+        "Angle of repose (thesis 4.3.1): a filled cylinder lifted at 5 mm/s off a base plate under gravity; "
+        "the heap's angle from 30 radial bins. Quick mode by default."))
+    m = ap.add_mutually_exclusive_group()
+    m.add_argument("--quick", dest="mode", action="store_const", const="quick",
+                   help="cylinder D = 13.5 d, 3300 particles, stiffness number E/(rho g d) = 5000 (default)")
+    m.add_argument("--reference", dest="mode", action="store_const", const="reference",
+                   help="the thesis's scene: D = 27 d, H = 82.5 d filled, the campaign's own E (batch runs: days)")
+    ap.set_defaults(mode="quick")
+    ap.add_argument("--campaign", type=int, default=1, help="particles of campaign 1 (d = 0.4 mm), 2 "
+                    "(d = 1.8 mm) or 3 (Toyoura x10, polydisperse); default 1")
+    ap.add_argument("--mu-rolling", type=float, default=None, help="rolling friction mu_r in [0, 1] (default: "
+                    "the campaign's, 0.35 or 0.3)")
+    ap.add_argument("--mu", type=float, default=None, help="sliding friction in (0, 2] (default 0.5)")
+    ap.add_argument("--seed", type=int, default=0, help="fill seed (default 0)")
+    ap.add_argument("--n", type=int, default=None, help="particles (default: the mode's)")
+    ap.add_argument("--cylinder-ratio", type=float, default=None, help="cylinder diameter / d (quick 13.5, "
+                    "thesis 27)")
+    ap.add_argument("--stiffness-number", type=float, default=None, help="E / (rho g d) (quick 5000; the "
+                    "thesis's particles: 9.6e5 campaign 1, 2.1e6 campaigns 2-3)")
+    ap.add_argument("--lift-speed", type=float, default=5e-3, help="m/s (default 0.005, the thesis's)")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--max-wall", type=float, default=None, help="wall-clock limit (s): stops with a checkpoint, "
+                    "a rerun resumes")
+    ap.add_argument("--out", default=None, help="output root; a run writes OUT/<label>/ (default "
+                    "results/angle_of_repose/<mode>)")
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--calibrate", action="store_true", help="the mu_r giving --target-deg, by bisection on the "
+                   "sweep in OUT (runs the sweep points that are missing)")
+    g.add_argument("--report", action="store_true", help="only tabulate the runs in OUT: sweep.csv, "
+                   "angle_vs_mu_rolling.png, README.md with the thesis table")
+    ap.add_argument("--target-deg", type=float, default=None, help="target angle for --calibrate (default: the "
+                    "thesis's for the campaign, 30.9 for campaign 1)")
+    ap.add_argument("--sweep", type=float, nargs="+", default=list(SWEEP_MU_ROLLING), help="mu_r values of the "
+                    "calibration sweep (default " + " ".join(f"{v:g}" for v in SWEEP_MU_ROLLING) + ")")
+    r = ap.add_mutually_exclusive_group()
+    r.add_argument("--resume", action="store_true", help="require a checkpoint and resume from it")
+    r.add_argument("--fresh", action="store_true", help="ignore and replace an existing checkpoint")
+    ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--quiet", action="store_true")
+    return ap
+
+
+def _yade_table_argv():
+    """A yade-batch row's columns as options (0 or '' keeps the default); None outside a batch."""
+    from yade import utils
+    utils.readParamsFromTable(noTableOk=True, campaign=1, mu_rolling=-1.0, seed=0, mode="quick", out="",
+                              cylinder_ratio=0.0, stiffness_number=0.0, n=0, max_wall=0.0, threads=1)
+    from yade.params import table
+    if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
+        return None
+    argv = ["--" + table.mode, "--campaign", str(int(table.campaign)), "--seed", str(int(table.seed)),
+            "--threads", str(int(table.threads))]
+    if float(table.mu_rolling) >= 0:
+        argv += ["--mu-rolling", repr(float(table.mu_rolling))]
+    for column, option, kind in (("out", "--out", str), ("cylinder_ratio", "--cylinder-ratio", float),
+                                 ("stiffness_number", "--stiffness-number", float), ("n", "--n", int),
+                                 ("max_wall", "--max-wall", float)):
+        value = getattr(table, column)
+        if value:
+            argv += [option, repr(float(value)) if kind is float else str(kind(value))]
+    return argv
+
+
+def main(argv=None):
+    yade_mode = in_yade()
+    if argv is None:
+        argv = sys.argv[1:]
+        if yade_mode:
+            t = _yade_table_argv()
+            argv = t if t is not None else argv
+    a = build_parser().parse_args(argv)
+    out = Path(a.out) if a.out else ROOT / "results" / "angle_of_repose" / a.mode
+    resume = "always" if a.resume else ("never" if a.fresh else "auto")
+
+    def cfg_for(mu_rolling, seed=a.seed):
+        return run_config(campaign=a.campaign, mode=a.mode, mu=a.mu, mu_rolling=mu_rolling, seed=seed, n=a.n,
+                          cylinder_ratio=a.cylinder_ratio, stiffness_number=a.stiffness_number,
+                          lift_speed_m_per_s=a.lift_speed, threads=a.threads, max_wall_s=a.max_wall)
+
+    result = None
+    if a.report:
+        result = report.write_report(out, quiet=a.quiet)
+    elif a.calibrate:
+        target = THESIS_ANGLE_DEG.get(a.campaign) if a.target_deg is None else a.target_deg
+        cfgs = [cfg_for(v) for v in a.sweep]        # refuses bad options before any run
+        result = report.calibrate(out, cfgs, target, run=lambda c: run_scene(c, out, resume=resume,
+                                  figures=not a.no_figures, quiet=a.quiet), quiet=a.quiet)
+    else:
+        cfg = cfg_for(a.mu_rolling)
+        result = run_scene(cfg, out, resume=resume, figures=not a.no_figures, quiet=a.quiet)
+        if not a.quiet and result.get("angle_deg") is not None:
+            print(f"[{cfg['label']}] angle of repose {result['angle_deg']:.2f} deg +- "
+                  f"{result['angle_fit_error_deg']:.2f} (fit), azimuthal spread "
+                  f"{result['angle_azimuthal_spread_deg']:.2f} deg; thesis {cfg['thesis_angle_deg']} deg; "
+                  f"KE/peak {result['kinetic_energy_ratio_at_measure']:.1e}; wall {result['wall_time_s']:.0f} s; "
+                  f"outputs in {out / cfg['label']}", flush=True)
+    if yade_mode:
+        from yade import utils
+        utils.waitIfBatch()
+    return result
+
+
+def run_script():
+    try:
+        main()
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        sys.exit(2)
