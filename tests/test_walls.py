@@ -148,6 +148,46 @@ def test_cylinder_holds_a_column_and_releases_it_when_lifted():
     assert rho.max() > R
 
 
+@pytest.mark.parametrize("where", ["inner face", "outer face", "below the rim", "above the top rim"])
+def test_a_cylinder_is_a_thin_tube_with_rims(where):
+    """One sphere (r = 0.2 mm) pressed by 4 % of d into the cylinder's inner face, its outer face,
+    the lower rim's edge from below (centre on the tube's radius) and the upper rim's edge from
+    above: the normal force is k_n delta (k_n = series(E d, E_wall d), delta = 0.08 r) within 1e-6,
+    along the surface's normal (radial inward, radial outward, along -axis, along +axis)."""
+    r, R, L = 2e-4, 2e-3, 4e-3
+    c = np.array([5e-3, 5e-3, 1e-3])
+    gap = 0.92 * r
+    x, n = {"inner face": (c + (R - gap, 0, L / 2), (-1, 0, 0)), "outer face": (c + (R + gap, 0, L / 2), (1, 0, 0)),
+            "below the rim": (c + (R, 0, -gap), (0, 0, -1)), "above the top rim": (c + (R, 0, L + gap), (0, 0, 1))}[where]
+    E, Ew = 1e8, 1e9
+    sim = ee.simulation([x], [r], np.eye(3) * 1e-2, material=mat(young_Pa=E), periodic=(False,) * 3, dt_s=1e-10,
+                        walls=[ee.cylinder_wall(tuple(c), (0, 0, 1), R, length_m=L, young_Pa=Ew)])
+    sim.step()
+    wc = sim.wall_contacts()
+    k = (E * 2 * r) * (Ew * 2 * r) / (E * 2 * r + Ew * 2 * r)
+    assert len(wc["normal_force_N"]) == 1
+    assert abs(wc["normal_force_N"][0] / (k * 0.08 * r) - 1) < 1e-6
+    f = np.asarray(wc["force_on_particle_N"][0])
+    assert np.abs(f / np.linalg.norm(f) - np.asarray(n, dtype=float)).max() < 1e-6
+
+
+def test_the_rim_edge_meets_the_inner_face_continuously():
+    """A sphere straddling the inner face (centre 0.9 r inside the radius) just below and just above
+    the lower rim (axial -1e-9 m, +1e-9 m): the two normal forces agree within 1e-4 (the rim edge
+    and the face meet without a jump; before, the rim was no surface and the face appeared at the
+    full depth as the centre passed the rim)."""
+    r, R = 2e-4, 2e-3
+    c = np.array([5e-3, 5e-3, 1e-3])
+    forces = []
+    for axial in (-1e-9, 1e-9):
+        sim = ee.simulation([c + (R - 0.9 * r, 0, axial)], [r], np.eye(3) * 1e-2, material=mat(), dt_s=1e-10,
+                            periodic=(False,) * 3, walls=[ee.cylinder_wall(tuple(c), (0, 0, 1), R, length_m=4e-3,
+                                                                            young_Pa=1e9)])
+        sim.step()
+        forces.append(sim.wall_contacts()["normal_force_N"][0])
+    assert abs(forces[0] / forces[1] - 1) < 1e-4
+
+
 # ---------------------------------------------------------------- controllers -----------------
 def _column(top_gap=1.0e-3, periodic=(True, True, False)):
     x, rad = grid_cloud((4, 4, 4), 1.1e-3, 5e-4, jitter=0.05)

@@ -140,13 +140,7 @@ void Simulation::validate_walls(const std::vector<WallState>& ws, bool check_pos
     const WallPlacement at = wall_placement(ws[k], cell);
     for (size_t p = 0; p < P.size(); ++p) {
       const double r = P.radius_m[p];
-      if (w.shape == WallShape::cylinder) {
-        const Vec3 d = P.x[p] - w.point_m;
-        const double axial = d.dot(w.normal);
-        if (axial >= 0 && axial <= w.length_m && across_axis(d, w.normal).norm() >= w.radius_m)
-          throw InputError("positions_m[" + std::to_string(p) + "] lies outside the cylinder " + wall_name(k) +
-                           " within its height");
-      } else if (w.shape == WallShape::plane && (P.x[p] - w.point_m).dot(w.normal) <= 0) {
+      if (w.shape == WallShape::plane && (P.x[p] - w.point_m).dot(w.normal) <= 0) {
         throw InputError("positions_m[" + std::to_string(p) + "] lies behind the wall " + wall_name(k) +
                          " (point " + std::to_string(w.point_m[0]) + ", " + std::to_string(w.point_m[1]) + ", " +
                          std::to_string(w.point_m[2]) + " m)");

@@ -59,7 +59,11 @@ namespace {
 
 // Signed distance of x from the wall's surface (>= 0 on the particle side) and the unit normal
 // pointing from the surface into the particle side, for the surface placed at (point, normal).
-// in_reach false: outside a cylinder's height or radius (no contact possible).
+// A cylinder is a tube of zero thickness: within its length a particle touches the inner or the
+// outer face (whichever side its centre is on), beyond an end the rim circle of that end. The
+// three meet continuously, so a particle straddling the tube below a rising rim is pushed off by
+// the rim edge instead of meeting the inner face deep inside it when its centre passes the rim.
+// in_reach false: a centre on a cylinder's axis (no wall point is nearest; it is R away anyway).
 struct Surface {
   double gap_m;
   Vec3 normal;  // into the particle side
@@ -72,8 +76,14 @@ Surface surface_at(const Wall& w, const Vec3& point, const Vec3& normal, const V
   const double axial = d.dot(normal);
   const Vec3 radial = across_axis(d, normal);
   const double rho = radial.norm();
-  const bool inside = axial >= 0.0 && axial <= w.length_m && rho < w.radius_m && rho > 0.0;
-  return {w.radius_m - rho, inside ? Vec3(-radial / rho) : Vec3(Vec3::Zero()), inside};
+  if (!(rho > 0.0)) return {w.radius_m, Vec3(Vec3::Zero()), false};
+  const Vec3 u = radial / rho;
+  if (axial >= 0.0 && axial <= w.length_m)
+    return rho < w.radius_m ? Surface{w.radius_m - rho, Vec3(-u), true} : Surface{rho - w.radius_m, u, true};
+  const double end = axial < 0.0 ? 0.0 : w.length_m;
+  const Vec3 from_rim = (axial - end) * normal + (rho - w.radius_m) * u;
+  const double dist = from_rim.norm();
+  return {dist, dist > 0.0 ? Vec3(from_rim / dist) : Vec3(-u), true};
 }
 
 }  // namespace
@@ -133,9 +143,9 @@ void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell
     for (size_t p = 0; p < x.size(); ++p) {
       const double r = radii[p];
       bool candidate;
-      if (w.shape == WallShape::cylinder) {  // radially within reach, at any height (it moves along its axis)
-        const double rho = across_axis(x[p] - w.point_m, w.normal).norm();
-        candidate = rho > w.radius_m - r - skin_m && rho < w.radius_m;
+      if (w.shape == WallShape::cylinder) {  // radially within reach of either face, at any height (it moves
+        const double rho = across_axis(x[p] - w.point_m, w.normal).norm();   // along its axis)
+        candidate = std::abs(rho - w.radius_m) < r + skin_m;
       } else {
         candidate = surface_at(w, at.point_now, at.normal_now, x[p]).gap_m < r + skin_m;
       }

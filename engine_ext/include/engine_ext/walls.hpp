@@ -3,7 +3,8 @@
 //   plane      any unit normal, pointing into the particle side; moves rigidly.
 //   cell_face  the face s_axis = side of the cell H along a non-periodic axis; it moves and
 //              turns with the cell, so six of them make a box that deforms with F(t).
-//   cylinder   the inner surface of a finite cylinder (axis, radius, length); moves rigidly.
+//   cylinder   a thin tube of finite length (axis, radius, length): its inner and outer faces
+//              and its two rim circles are contact surfaces; moves rigidly.
 #pragma once
 #include <limits>
 #include <string>
