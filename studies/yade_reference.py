@@ -46,6 +46,8 @@ import time
 
 import numpy as np
 
+from studies.yade_host import in_yade  # noqa: F401  (verify.yade_crossengine asks it too)
+
 STRESS_CONVENTION = "compression-positive (sigma = -utils.getStress(); YADE is tension-positive)"
 
 DEFAULTS = {
@@ -87,13 +89,6 @@ MAKEPACK_DEFAULTS = {
     "max_iter": 60000,
     "strain_per_step": 1e-4, # max |L_ii| dt of the compaction servo
 }
-
-
-def in_yade():
-    """True when this file runs inside a yade process (yade -x ...)."""
-    y = sys.modules.get("yade")
-    rt = getattr(y, "runtime", None) if y is not None else None
-    return rt is not None and getattr(rt, "opts", None) is not None
 
 
 

@@ -30,6 +30,8 @@ import math
 import os
 import sys
 
+from studies.yade_host import in_yade
+
 EN_LIST = (0.05, 0.1, 0.3, 0.5, 0.7, 0.9, 0.99)
 DT_DEFS = (("tc/N", 15), ("tc/N", 30), ("tc/N", 100), ("tc/N", 1000), ("eq3.23", 15), ("eq3.23", 100))
 PHASES = (0.125, 0.375, 0.625, 0.875)  # fractions of a step; avoid 0 (round-off tie at touch)
@@ -70,12 +72,6 @@ def en_force_based(eta):
         return math.exp(-2.0)
     s = math.sqrt(eta * eta - 1)
     return math.exp(-eta / s * math.log((eta + s) / (eta - s)))
-
-
-def _in_yade():
-    y = sys.modules.get("yade")
-    rt = getattr(y, "runtime", None) if y is not None else None
-    return rt is not None and getattr(rt, "opts", None) is not None
 
 
 # ----------------------------------------------------------------------------------------
@@ -359,7 +355,7 @@ def format_table(res):
 
 
 if __name__ == "__main__":
-    if _in_yade():
+    if in_yade():
         try:
             _inside_main(sys.argv[1:])
         finally:

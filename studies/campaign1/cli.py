@@ -18,13 +18,7 @@ from studies.campaign1.config import BOUNDARIES, FAMILIES, SPECIMEN_SEED, run_co
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
-
-
-def in_yade():
-    """True inside YADE's interpreter (yade -x, yade-batch): the yade module is loaded and
-    the builtin O exists. From plain python, yade is not imported here."""
-    import builtins
-    return "yade" in sys.modules and hasattr(builtins, "O")
+from studies.yade_host import in_yade
 
 
 def build_parser(family=None):

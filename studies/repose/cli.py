@@ -13,11 +13,7 @@ from studies import REPO_ROOT as ROOT
 from studies.repose import report
 from studies.repose.config import SWEEP_MU_ROLLING, THESIS_ANGLE_DEG, run_config
 from studies.repose.run import run_scene
-
-
-def in_yade():
-    import builtins
-    return "yade" in sys.modules and hasattr(builtins, "O")
+from studies.yade_host import in_yade
 
 
 def build_parser():
@@ -42,6 +38,8 @@ def build_parser():
     ap.add_argument("--stiffness-number", type=float, default=None, help="E / (rho g d) (quick 5000; the "
                     "thesis's particles: 9.6e5 campaign 1, 2.1e6 campaigns 2-3)")
     ap.add_argument("--lift-speed", type=float, default=5e-3, help="m/s (default 0.005, the thesis's)")
+    ap.add_argument("--drop-gravity-fraction", type=float, default=0.1, help="the loose fill is dropped under "
+                    "this fraction of g, then settled under g (default 0.1; 1: dropped under g)")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--max-wall", type=float, default=None, help="wall-clock limit (s): stops with a checkpoint, "
                     "a rerun resumes")
@@ -68,7 +66,8 @@ def _yade_table_argv():
     """A yade-batch row's columns as options (0 or '' keeps the default); None outside a batch."""
     from yade import utils
     utils.readParamsFromTable(noTableOk=True, campaign=1, mu_rolling=-1.0, seed=0, mode="quick", out="",
-                              cylinder_ratio=0.0, stiffness_number=0.0, n=0, max_wall=0.0, threads=1)
+                              cylinder_ratio=0.0, stiffness_number=0.0, n=0, max_wall=0.0, threads=1,
+                              drop_gravity_fraction=0.0)
     from yade.params import table
     if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
         return None
@@ -78,7 +77,8 @@ def _yade_table_argv():
         argv += ["--mu-rolling", repr(float(table.mu_rolling))]
     for column, option, kind in (("out", "--out", str), ("cylinder_ratio", "--cylinder-ratio", float),
                                  ("stiffness_number", "--stiffness-number", float), ("n", "--n", int),
-                                 ("max_wall", "--max-wall", float)):
+                                 ("max_wall", "--max-wall", float),
+                                 ("drop_gravity_fraction", "--drop-gravity-fraction", float)):
         value = getattr(table, column)
         if value:
             argv += [option, repr(float(value)) if kind is float else str(kind(value))]
@@ -99,7 +99,8 @@ def main(argv=None):
     def cfg_for(mu_rolling, seed=a.seed):
         return run_config(campaign=a.campaign, mode=a.mode, mu=a.mu, mu_rolling=mu_rolling, seed=seed, n=a.n,
                           cylinder_ratio=a.cylinder_ratio, stiffness_number=a.stiffness_number,
-                          lift_speed_m_per_s=a.lift_speed, threads=a.threads, max_wall_s=a.max_wall)
+                          lift_speed_m_per_s=a.lift_speed, drop_gravity_fraction=a.drop_gravity_fraction,
+                          threads=a.threads, max_wall_s=a.max_wall)
 
     result = None
     if a.report:

@@ -31,6 +31,7 @@ STEPS_PER_CYCLE_N = 15.0         # Eq. 3.23 with campaign 1's N
 THESIS_CYLINDER = dict(diameter_m=10.8e-3, height_m=33e-3, particle_diameter_m=0.4e-3)
 THESIS_ANGLE_DEG = {1: 30.9, 2: 30.43, 3: 31.38}       # section 4.3.1, chapters 5 and 6
 REST_FRACTION = 1e-4             # at rest: kinetic energy below this fraction of its peak
+DROP_GRAVITY_FRACTION = 0.1      # the loose fill is dropped under 0.1 g, then settled under g (studies.repose.run)
 SWEEP_MU_ROLLING = (0.0, 0.1, 0.2, 0.3, 0.35, 0.4, 0.5, 0.6)
 QUICK = dict(cylinder_ratio=13.5, n_particles=3300, stiffness_number=5000.0)
 REFERENCE = dict(cylinder_ratio=THESIS_CYLINDER["diameter_m"] / THESIS_CYLINDER["particle_diameter_m"],
@@ -67,6 +68,7 @@ def particles_of(campaign: int):
 
 def run_config(campaign=1, mode="quick", mu=None, mu_rolling=None, seed=0, n=None, cylinder_ratio=None,
                stiffness_number=None, lift_speed_m_per_s=LIFT_SPEED_M_PER_S, rest_fraction=REST_FRACTION,
+               drop_gravity_fraction=DROP_GRAVITY_FRACTION,
                threads=1, max_wall_s=None, label=None):
     """The validated configuration of one angle-of-repose run (a dict: JSON-able)."""
     C = particles_of(int(campaign) if str(campaign).isdigit() else campaign)
@@ -96,6 +98,7 @@ def run_config(campaign=1, mode="quick", mu=None, mu_rolling=None, seed=0, n=Non
     if isinstance(n, bool) or not isinstance(n, int) or not 50 <= n <= 2_000_000:
         raise ValueError(f"n: must be an integer in [50, 2000000] particles, found {n!r}")
     v = _number("lift_speed_m_per_s", lift_speed_m_per_s, 0.0, 0.5, lo_open=True, unit="m/s")
+    drop_g = _number("drop_gravity_fraction", drop_gravity_fraction, 0.0, 1.0, lo_open=True, unit="(x g)")
     rest = _number("rest_fraction", rest_fraction, 0.0, 0.1, lo_open=True, unit="(kinetic energy / its peak)")
     if max_wall_s is not None:
         max_wall_s = _number("max_wall_s", max_wall_s, 0.0, 1e7, lo_open=True, unit="s")
@@ -106,7 +109,7 @@ def run_config(campaign=1, mode="quick", mu=None, mu_rolling=None, seed=0, n=Non
         thesis_stiffness_number=thesis_kappa, restitution=C.restitution, stiffness_ratio=C.stiffness_ratio,
         mu=mu, mu_rolling=mu_r, wall_young_Pa=young * C.wall_young_Pa / C.young_Pa,
         cylinder_ratio=ratio, cylinder_radius_m=R, lift_speed_m_per_s=v, gravity_m_per_s2=G_M_PER_S2,
-        steps_per_cycle_N=STEPS_PER_CYCLE_N, rest_fraction=rest, free_fall_time_s=t0,
+        steps_per_cycle_N=STEPS_PER_CYCLE_N, rest_fraction=rest, drop_gravity_fraction=drop_g, free_fall_time_s=t0,
         output_interval_s=OUTPUT_INTERVAL_T0 * t0, settle_min_s=SETTLE_MIN_T0 * t0,
         settle_max_s=SETTLE_MAX_T0 * t0, rest_max_s=REST_MAX_T0 * t0,
         n_bins=N_BINS, trim_bins=TRIM_BINS, n_sectors=N_SECTORS, toe_quantile=TOE_QUANTILE,
@@ -145,6 +148,8 @@ def run_label(cfg) -> str:
             s += f"_D{cfg['cylinder_ratio']:g}d"
         if abs(cfg["stiffness_number"] - QUICK["stiffness_number"]) > 1e-9:
             s += f"_kappa{cfg['stiffness_number']:g}"
+    if abs(cfg["drop_gravity_fraction"] - DROP_GRAVITY_FRACTION) > 1e-12:
+        s += f"_drop{cfg['drop_gravity_fraction']:g}g"
     if abs(cfg["mu"] - particles_of(cfg["campaign"]).mu) > 1e-12:
         s += f"_mu{cfg['mu']:g}"
     return s

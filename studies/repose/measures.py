@@ -19,13 +19,13 @@ from studies import runner
 C = runner.Column
 COLUMNS = [
     C("t_s", "s", "simulated time"),
-    C("phase", "-", "0 settle (cylinder held), 1 lift, 2 rest (cylinder clear and held)"),
+    C("phase", "-", "0 drop (reduced g, cylinder held), 1 settle (g), 2 lift, 3 rest (cylinder clear and held)"),
     C("kinetic_J", "J", "translational + rotational kinetic energy of the particles"),
-    C("ke_ratio", "-", "kinetic energy / its peak in this phase (phase 2: peak since the lift began)"),
+    C("ke_ratio", "-", "kinetic energy / its peak in this phase (phase 3: peak since the lift began)"),
     C("cylinder_z_m", "m", "height of the cylinder's rim above the base plate"),
     C("heap_top_m", "m", "highest particle top (z + r) above the base plate"),
     C("toe_m", "m", "radius from the axis holding 99 % of the particle centres"),
-    C("angle_deg", "deg", "angle of the heap's surface now (30 bins, 3 trimmed each end); NaN while settling"),
+    C("angle_deg", "deg", "angle of the heap's surface now (30 bins, 3 trimmed each end); NaN before the lift"),
     C("n_contacts", "-", "force-carrying contacts, pairs and walls"),
     C("Z", "-", "coordination number (pair contacts per particle, all particles)"),
     C("max_overlap_ratio", "-", "largest overlap / diameter of a contact"),

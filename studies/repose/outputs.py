@@ -39,7 +39,7 @@ def write_run(outdir: Path, cfg, info, st, result) -> dict:
         "campaign": cfg["campaign"], "poly": cfg["poly"], "mode": cfg["mode"], "seed": cfg["seed"],
         "thesis_angle_deg": cfg["thesis_angle_deg"],
         "scaling": cfg["scaling"],
-        "settle_at_rest": st.get("settle_at_rest"),
+        "drop_at_rest": st.get("drop_at_rest"), "settle_at_rest": st.get("settle_at_rest"),
         "settled_fill_height_m": st.get("settled_top_m"),
         "heap_height_m": float(last[COL["heap_top_m"]]), "heap_toe_radius_m": float(prof["toe_m"]),
         "fit_range_m": fit["fit_range_m"], "fit_points": fit["fit_points"],

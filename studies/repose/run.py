@@ -2,11 +2,16 @@
 each output, the stop when the heap is at rest, and the outputs.
 
 Phases (the study's state, kept in checkpoints):
-  0 settle  the cylinder is held; the dropped fill settles until its kinetic energy is below
-            rest_fraction of its peak (after settle_min_s; at most settle_max_s);
-  1 lift    the cylinder rises at lift_speed_m_per_s; once its rim is a diameter above the
+  0 drop    the loose fill falls under drop_gravity_fraction x g with the cylinder held, until
+            its kinetic energy is below rest_fraction of its peak (after settle_min_s; at most
+            settle_max_s). A reduced g keeps the drop's impacts gentle: the impact overlap grows
+            as sqrt(g h), and the campaign-3 fill dropped under g reached 20 % of d at the quick
+            stiffness (the engine's max_overlap_ratio stop);
+  1 settle  gravity is set to g and the column settles again, the same way (skipped when the
+            drop is at full g);
+  2 lift    the cylinder rises at lift_speed_m_per_s; once its rim is a diameter above the
             highest particle top it is held again;
-  2 rest    until the kinetic energy is below rest_fraction of its peak since the lift
+  3 rest    until the kinetic energy is below rest_fraction of its peak since the lift
             began ('at_rest'), or rest_max_s has passed ('rest_time_limit').
 """
 from __future__ import annotations
@@ -31,7 +36,7 @@ class ReposeStudy(runner.Study):
                       f"mu_r = {cfg['mu_rolling']:g}, seed {cfg['seed']} ({cfg['mode']} mode)")
         self.columns = COLUMNS
         self.st = dict(phase=0, peak_J=0.0, phase_t0_s=0.0, lift_t0_s=None, clear_t_s=None,
-                       settle_at_rest=None, settled_top_m=None)
+                       drop_at_rest=None, settle_at_rest=None, settled_top_m=None)
 
     def identity(self):
         return config_identity(self.cfg)
@@ -58,39 +63,58 @@ class ReposeStudy(runner.Study):
         st["peak_J"] = max(st["peak_J"], ke)
         ratio = ke / st["peak_J"] if st["peak_J"] > 0 else 1.0
         prof = heap_profile(x, r, self.info["axis_m"], c["n_bins"], c["n_sectors"], c["toe_quantile"])
-        ang = angle_of_repose(prof, c["trim_bins"])["angle_deg"] if st["phase"] > 0 else float("nan")
+        ang = angle_of_repose(prof, c["trim_bins"])["angle_deg"] if st["phase"] >= 2 else float("nan")
         cs = sim.contact_stats()
         w = sim.walls()
         return [float(sim.time_s), float(st["phase"]), ke, ratio, float(sim.wall_points_m()[CYLINDER][2]),
                 float((x[:, 2] + r).max()), prof["toe_m"], ang, float(cs["n_contacts"]), float(cs["Z"]),
                 float(cs["max_overlap_ratio"]), float(w[BASE]["normal_force_N"]), float(w[CYLINDER]["normal_force_N"])]
 
+    def start(self, sim):
+        sim.set_gravity((0.0, 0.0, -self.cfg["gravity_m_per_s2"] * self.cfg["drop_gravity_fraction"]))
+
     def _enter(self, phase, sim):
         self.st.update(phase=phase, phase_t0_s=float(sim.time_s))
+        if phase != 3:       # each phase's own peak; the rest is measured against the collapse's
+            self.st["peak_J"] = 0.0
         if phase == 1:
-            self.st["peak_J"] = 0.0          # the peak of the collapse, not of the drop
-            self.st["lift_t0_s"] = float(sim.time_s)
+            sim.set_gravity((0.0, 0.0, -self.cfg["gravity_m_per_s2"]))
         elif phase == 2:
+            sim.set_wall_velocity(CYLINDER, (0.0, 0.0, self.cfg["lift_speed_m_per_s"]))
+            self.st["lift_t0_s"] = float(sim.time_s)
+        elif phase == 3:
+            sim.hold_wall(CYLINDER)
             self.st["clear_t_s"] = float(sim.time_s)
+
+    def _settled(self, row, t):
+        c, since = self.cfg, t - self.st["phase_t0_s"]
+        rest = since >= c["settle_min_s"] and row[COL["ke_ratio"]] < c["rest_fraction"]
+        return rest, rest or since >= c["settle_max_s"]
 
     def after_output(self, sim, k, rows, stop):
         c, st, row = self.cfg, self.st, rows[-1]
         t = float(sim.time_s)
         if st["phase"] == 0:
-            since = t - st["phase_t0_s"]
-            rest = since >= c["settle_min_s"] and row[COL["ke_ratio"]] < c["rest_fraction"]
-            if rest or since >= c["settle_max_s"]:
-                st["settle_at_rest"], st["settled_top_m"] = bool(rest), row[COL["heap_top_m"]]
-                sim.set_wall_velocity(CYLINDER, (0.0, 0.0, c["lift_speed_m_per_s"]))
-                self._enter(1, sim)
+            rest, done = self._settled(row, t)
+            if done:
+                st["drop_at_rest"] = bool(rest)
+                if c["drop_gravity_fraction"] < 1.0:
+                    self._enter(1, sim)
+                else:
+                    st["settle_at_rest"], st["settled_top_m"] = bool(rest), row[COL["heap_top_m"]]
+                    self._enter(2, sim)
         elif st["phase"] == 1:
-            if row[COL["cylinder_z_m"]] > row[COL["heap_top_m"]] + c["diameter_m"]:
-                sim.hold_wall(CYLINDER)
+            rest, done = self._settled(row, t)
+            if done:
+                st["settle_at_rest"], st["settled_top_m"] = bool(rest), row[COL["heap_top_m"]]
                 self._enter(2, sim)
+        elif st["phase"] == 2:
+            if row[COL["cylinder_z_m"]] > row[COL["heap_top_m"]] + c["diameter_m"]:
+                self._enter(3, sim)
 
     def stop_reason(self, sim, k, rows):
         c, st = self.cfg, self.st
-        if st["phase"] != 2:
+        if st["phase"] != 3:
             return None
         if rows[-1][COL["ke_ratio"]] < c["rest_fraction"]:
             return "at_rest"
@@ -99,7 +123,7 @@ class ReposeStudy(runner.Study):
         return None
 
     def progress(self, sim, row):
-        names = ("settle", "lift", "rest")
+        names = ("drop", "settle", "lift", "rest")
         return (f"t = {row[COL['t_s']]:.4f} s  {names[int(row[COL['phase']])]:6s} KE/peak {row[COL['ke_ratio']]:.2e}  "
                 f"rim {row[COL['cylinder_z_m']] * 1e3:6.2f} mm  top {row[COL['heap_top_m']] * 1e3:6.2f} mm  "
                 f"angle {row[COL['angle_deg']]:5.2f} deg")
@@ -111,7 +135,7 @@ class ReposeStudy(runner.Study):
 def schedule(cfg, info):
     """Outputs every output_interval_s, up to the settle cap + a lift past the loose column + the rest cap."""
     lift_s = (info["cylinder_length_m"] + 2 * cfg["diameter_m"]) / cfg["lift_speed_m_per_s"]
-    total = cfg["settle_max_s"] + lift_s + cfg["rest_max_s"]
+    total = 2 * cfg["settle_max_s"] + lift_s + cfg["rest_max_s"]
     T = cfg["output_interval_s"]
     return runner.Schedule(interval_s=T, max_outputs=int(total / T) + 2, limit_reason="max_time",
                            checkpoint_every=25, checkpoint_wall_s=300.0, max_wall_s=cfg["max_wall_s"],
