@@ -90,9 +90,11 @@ def sweep_figure(path: Path, points, thesis, calibration=None):
     marks = {1: "ko", 2: "bs", 3: "r^"}
     for c in sorted({p[0] for p in points}):
         P = np.array([p[1:] for p in points if p[0] == c], dtype=float)
-        o = np.argsort(P[:, 0])
-        ax.errorbar(P[o, 0], P[o, 1], yerr=np.hypot(P[o, 2], np.nan_to_num(P[o, 3])), fmt=marks.get(c, "k.") + "-",
-                    ms=4, lw=0.8, capsize=2, label=f"campaign {c} particles")
+        err = np.hypot(P[:, 2], np.nan_to_num(P[:, 3]))
+        ax.errorbar(P[:, 0], P[:, 1], yerr=err, fmt=marks.get(c, "k.")[0] + ".", ms=3, lw=0.6, capsize=2, alpha=0.6)
+        mus = np.unique(P[:, 0])
+        means = [P[P[:, 0] == m, 1].mean() for m in mus]
+        ax.plot(mus, means, marks.get(c, "k.") + "-", ms=4, lw=0.9, label=f"campaign {c} particles (mean over seeds)")
     for c, (mur, ang) in thesis.items():
         ax.plot([mur], [ang], marks.get(c, "k.")[0] + "*", ms=12, mfc="none", label=f"thesis, campaign {c}")
     if calibration is not None and calibration.get("mu_rolling") is not None:
@@ -101,6 +103,6 @@ def sweep_figure(path: Path, points, thesis, calibration=None):
     ax.set_xlabel("rolling friction coefficient μ_r")
     ax.set_ylabel("angle of repose [deg]")
     ax.legend(fontsize=7)
-    ax.set_title("error bars: fit error and azimuthal spread combined", fontsize=8)
+    ax.set_title("each run: fit error and azimuthal spread combined; line: mean over seeds", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=130)

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from engine_ext.atomic_io import atomic_write_text
+from studies import REPO_ROOT
 from studies.repose.config import DROP_GRAVITY_FRACTION, QUICK, THESIS_ANGLE_DEG, particles_of
 
 THESIS_MU_ROLLING = {c: particles_of(c).mu_rolling for c in (1, 2, 3)}
@@ -141,12 +142,16 @@ def write_report(out, target_deg=None, campaign=1, quiet=False):
                          f"{s['parameters']['cylinder_ratio']:g} | {s['parameters']['stiffness_number']:g} | "
                          f"{s['angle_deg']:.2f} | {s['angle_fit_error_deg']:.2f} | {s['angle_azimuthal_spread_deg']:.2f} | "
                          f"{s['kinetic_energy_ratio_at_measure']:.1e} | {s['wall_time_s']:.0f} |" for s in runs)
+    try:
+        shown = out.resolve().relative_to(REPO_ROOT)
+    except ValueError:
+        shown = out
     c_txt = (f"μ_r = **{cal['mu_rolling']:.3f} ± {cal['uncertainty']:.3f}** gives {target}° (bracket "
              f"{cal['bracket']}, slope {cal['slope_deg']:.1f}°/unit μ_r, σ_θ = {cal['sigma_deg']:.2f}° from the "
              f"{cal['sigma_source']})" if cal["mu_rolling"] is not None else cal.get("note", "no calibration"))
     txt = f"""# Angle of repose: sweep, calibration and the thesis's angles
 
-Made by `yade -n -x studies/angle_of_repose.py --report --out {out}` from the runs in this folder
+Made by `yade -n -x studies/angle_of_repose.py --report --out {shown}` from the runs in this folder
 (their own README.md and summary.json give each run's parameters, seed and scaling).
 
 ## Thesis against this project (quick scene, at the thesis's μ_r; mean over seeds)
