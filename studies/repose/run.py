@@ -24,7 +24,7 @@ from studies import runner
 from studies.repose import outputs
 from studies.repose.config import config_identity
 from studies.repose.measures import COL, COLUMNS, angle_of_repose, heap_profile
-from studies.repose.scene import BASE, CYLINDER, build, kinetic_energy_J
+from studies.repose.scene import BASE, CYLINDER, build
 
 
 
@@ -59,7 +59,7 @@ class ReposeStudy(runner.Study):
     def measure(self, sim):
         c, st = self.cfg, self.st
         x, r = np.asarray(sim.positions_m), np.asarray(sim.radii_m)
-        ke = kinetic_energy_J(sim)
+        ke = float(sim.energy()["kinetic_J"])     # translational + rotational (the engine's sum)
         st["peak_J"] = max(st["peak_J"], ke)
         ratio = ke / st["peak_J"] if st["peak_J"] > 0 else 1.0
         prof = heap_profile(x, r, self.info["axis_m"], c["n_bins"], c["n_sectors"], c["toe_quantile"])

@@ -86,11 +86,3 @@ def build(cfg):
     return sim, dict(axis_m=axis.tolist(), cylinder_length_m=length, loose_top_m=top, domain_m=[L, L, Hz],
                      r_max_m=r_max)
 
-
-def kinetic_energy_J(sim) -> float:
-    """Translational + rotational kinetic energy (no cell motion here: velocities are absolute)."""
-    m = np.asarray(sim.masses_kg)
-    r = np.asarray(sim.radii_m)
-    v = np.asarray(sim.velocities_m_per_s)
-    w = np.asarray(sim.spins_rad_per_s)
-    return float(0.5 * np.dot(m, np.einsum("ij,ij->i", v, v)) + 0.2 * np.dot(m * r * r, np.einsum("ij,ij->i", w, w)))
