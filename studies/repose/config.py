@@ -148,6 +148,8 @@ def run_label(cfg) -> str:
             s += f"_D{cfg['cylinder_ratio']:g}d"
         if abs(cfg["stiffness_number"] - QUICK["stiffness_number"]) > 1e-9:
             s += f"_kappa{cfg['stiffness_number']:g}"
+    if abs(cfg["lift_speed_m_per_s"] - LIFT_SPEED_M_PER_S) > 1e-12:
+        s += f"_lift{cfg['lift_speed_m_per_s'] * 1e3:g}mm_s"
     if abs(cfg["drop_gravity_fraction"] - DROP_GRAVITY_FRACTION) > 1e-12:
         s += f"_drop{cfg['drop_gravity_fraction']:g}g"
     if abs(cfg["mu"] - particles_of(cfg["campaign"]).mu) > 1e-12:

@@ -22,7 +22,7 @@ import numpy as np
 
 from engine_ext.atomic_io import atomic_write_text
 from studies import REPO_ROOT
-from studies.repose.config import DROP_GRAVITY_FRACTION, QUICK, THESIS_ANGLE_DEG, particles_of
+from studies.repose.config import DROP_GRAVITY_FRACTION, LIFT_SPEED_M_PER_S, QUICK, THESIS_ANGLE_DEG, particles_of
 
 THESIS_MU_ROLLING = {c: particles_of(c).mu_rolling for c in (1, 2, 3)}
 
@@ -48,7 +48,8 @@ def _default_scene(s):
     return (abs(p["cylinder_ratio"] - QUICK["cylinder_ratio"]) < 1e-9
             and abs(p["stiffness_number"] - QUICK["stiffness_number"]) < 1e-9
             and abs(p["mu"] - particles_of(s["campaign"]).mu) < 1e-12
-            and abs(p.get("drop_gravity_fraction", 1.0) - DROP_GRAVITY_FRACTION) < 1e-12)
+            and abs(p.get("drop_gravity_fraction", 1.0) - DROP_GRAVITY_FRACTION) < 1e-12
+            and abs(p["lift_speed_m_per_s"] - LIFT_SPEED_M_PER_S) < 1e-12)
 
 
 def by_mu_rolling(runs, campaign):
