@@ -46,7 +46,7 @@ import time
 
 import numpy as np
 
-from studies.yade_host import in_yade  # noqa: F401  (verify.yade_crossengine asks it too)
+from studies.yade_host import in_yade
 
 STRESS_CONVENTION = "compression-positive (sigma = -utils.getStress(); YADE is tension-positive)"
 

@@ -33,6 +33,7 @@ import sys
 import numpy as np
 
 from studies import yade_reference as _yr  # pure python at import time
+from studies.yade_host import in_yade
 
 STRESS_CONVENTION = _yr.STRESS_CONVENTION
 
@@ -173,7 +174,7 @@ def canonical_contacts(d):
 
 
 if __name__ == "__main__":
-    if _yr.in_yade():
+    if in_yade():
         try:
             _inside_main(sys.argv[1:])
         finally:

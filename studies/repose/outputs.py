@@ -18,7 +18,7 @@ def _finite(x):
     return float(x) if x is not None and math.isfinite(float(x)) else None
 
 
-def write_run(outdir: Path, cfg, info, st, result) -> dict:
+def write_run(outdir: Path, cfg, info, st, result, figures=True) -> dict:
     sim, rows = result.sim, np.asarray(result.rows, dtype=float)
     x, r = np.asarray(sim.positions_m), np.asarray(sim.radii_m)
     prof = heap_profile(x, r, info["axis_m"], cfg["n_bins"], cfg["n_sectors"], cfg["toe_quantile"])
@@ -65,7 +65,7 @@ def write_run(outdir: Path, cfg, info, st, result) -> dict:
     from studies.vtk_export import write_spheres_vtk
     write_spheres_vtk(str(outdir / "heap.vtk"), x, r, velocities_m_per_s=sim.velocities_m_per_s,
                       title="angle-of-repose heap (SI units; z up from the base plate)")
-    if info.get("figures", True):
+    if figures:
         from studies.repose.figures import heap_figures
         heap_figures(outdir, cfg, info, x, r, prof, fit, rows)
     write_readme(outdir, cfg, s)

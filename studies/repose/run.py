@@ -27,15 +27,14 @@ from studies.repose.measures import COL, COLUMNS, angle_of_repose, heap_profile
 from studies.repose.scene import BASE, CYLINDER, build
 
 
-
 class ReposeStudy(runner.Study):
-    def __init__(self, cfg, info):
-        self.cfg, self.info = cfg, info
+    def __init__(self, cfg, info, figures=True):
+        self.cfg, self.info, self.figures = cfg, info, figures
         self.label = cfg["label"]
         self.title = (f"angle of repose, campaign {cfg['campaign']} particles, mu = {cfg['mu']:g}, "
                       f"mu_r = {cfg['mu_rolling']:g}, seed {cfg['seed']} ({cfg['mode']} mode)")
         self.columns = COLUMNS
-        self.st = dict(phase=0, peak_J=0.0, phase_t0_s=0.0, lift_t0_s=None, clear_t_s=None,
+        self.st = dict(phase=0, peak_J=0.0, phase_t0_s=0.0, clear_t_s=None,
                        drop_at_rest=None, settle_at_rest=None, settled_top_m=None)
 
     def identity(self):
@@ -81,7 +80,6 @@ class ReposeStudy(runner.Study):
             sim.set_gravity((0.0, 0.0, -self.cfg["gravity_m_per_s2"]))
         elif phase == 2:
             sim.set_wall_velocity(CYLINDER, (0.0, 0.0, self.cfg["lift_speed_m_per_s"]))
-            self.st["lift_t0_s"] = float(sim.time_s)
         elif phase == 3:
             sim.hold_wall(CYLINDER)
             self.st["clear_t_s"] = float(sim.time_s)
@@ -129,7 +127,7 @@ class ReposeStudy(runner.Study):
                 f"angle {row[COL['angle_deg']]:5.2f} deg")
 
     def finish(self, outdir, result):
-        return outputs.write_run(Path(outdir), self.cfg, self.info, self.st, result)
+        return outputs.write_run(Path(outdir), self.cfg, self.info, self.st, result, figures=self.figures)
 
 
 def schedule(cfg, info):
@@ -145,10 +143,10 @@ def schedule(cfg, info):
 def run_scene(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=None):
     """Runs one configuration into out_root/<label>/; returns its summary."""
     sim, info = build(cfg)
-    info["figures"] = bool(figures)
     out = Path(out_root) / cfg["label"]
     if not quiet:
         print(f"[{cfg['label']}] {sim.n_particles} particles, dt = {float(sim.dt_s):.4g} s; scaling: {cfg['scaling']}",
               flush=True)
-    res = runner.run(sim, ReposeStudy(cfg, info), out, schedule(cfg, info), resume=resume, quiet=quiet, bridge=bridge)
+    res = runner.run(sim, ReposeStudy(cfg, info, figures), out, schedule(cfg, info), resume=resume, quiet=quiet,
+                     bridge=bridge)
     return res.summary

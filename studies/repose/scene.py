@@ -59,8 +59,8 @@ def domain(cfg, r_max_m, top_m):
 
 
 def build(cfg):
-    """(sim, info): the filled cylinder before settling. info: the axis point, the radii and the
-    cylinder's length."""
+    """(sim, info): the filled cylinder before settling. info: the axis point, the cylinder's
+    length, the loose column's top, the domain and the largest radius."""
     r = fill_radii(cfg)
     r_max = float(r.max())
     R = cfg["cylinder_radius_m"]
@@ -68,10 +68,10 @@ def build(cfg):
     rng = np.random.default_rng(cfg["seed"] + 7919)
     r = r[rng.permutation(len(r))]   # sizes to sites at random (no size layering)
     top = float((x[:, 2] + r).max())
-    L, Hz = domain(cfg, r_max, top + 2 * r_max)
+    length = top + 2 * r_max
+    L, Hz = domain(cfg, r_max, length)
     axis = np.array([0.5 * L, 0.5 * L, 0.0])
     x = x + axis
-    length = top + 2 * r_max
     mat = ee.material(density_kg_m3=cfg["density_kg_m3"], young_Pa=cfg["young_Pa"],
                       restitution=cfg["restitution"], stiffness_ratio=cfg["stiffness_ratio"],
                       mu_static=cfg["mu"], mu_dynamic=cfg["mu"], mu_rolling=cfg["mu_rolling"])
