@@ -7,12 +7,12 @@ import math
 import numpy as np
 
 from studies.campaign1.config import CAMPAIGN as C
+from studies.fabric import (ROSE_BIN_DEG, ROSE_PLANES, deviator_fabric, principal_values_desc, rose,  # noqa: F401
+                            shear_rate_of, von_mises)
 from studies.runner import Column, column_index
 
 # rose snapshots: cycle positions (0 = before loading; 0.25..1 = 1st cycle, 10.25..11 = 11th)
 ROSE_CYCLES = (0.0, 0.25, 0.5, 0.75, 1.0, 10.25, 10.5, 10.75, 11.0)
-ROSE_PLANES = {"xy": (0, 1), "yz": (1, 2), "zx": (2, 0)}
-ROSE_BIN_DEG = 10.0
 
 COLUMNS = [Column(*c) for c in (
     ("t_s", "s", "time since the start of the strain path"),
@@ -58,25 +58,6 @@ COLUMN_NAMES = [c.name for c in COLUMNS]
 COL = column_index(COLUMNS)
 
 
-def principal_values_desc(M):
-    return np.sort(np.linalg.eigvalsh(0.5 * (M + M.T)))[::-1]
-
-
-def deviator_fabric(phi):
-    a, b, c = phi
-    return math.sqrt(((a - b) ** 2 + (b - c) ** 2 + (c - a) ** 2) / 2.0)
-
-
-def von_mises(s):
-    return math.sqrt(0.5 * ((s[0, 0] - s[1, 1]) ** 2 + (s[1, 1] - s[2, 2]) ** 2 + (s[2, 2] - s[0, 0]) ** 2
-                            + 6.0 * (s[0, 1] ** 2 + s[1, 2] ** 2 + s[2, 0] ** 2)))
-
-
-def shear_rate_of(L):
-    w = np.linalg.eigvalsh(0.5 * (L + L.T))
-    return float(w[-1] - w[0])
-
-
 def measure_row(sim, H0_inv, p0_Pa, frequency_hz):
     s = np.asarray(sim.stress_Pa())
     s = 0.5 * (s + s.T)
@@ -105,25 +86,9 @@ def measure_row(sim, H0_inv, p0_Pa, frequency_hz):
 
 
 def rose_data(sim):
-    """Contact normals projected on the xy, yz and zx planes, 10-degree bins over [0, 180)
-    (a normal n and -n are the same contact direction): per bin the share of contacts and
-    the mean projected normal force |F_n| * |n_proj| (N). Plane 'xy': angle from +x towards
-    +y; 'yz': from +y towards +z; 'zx': from +z towards +x."""
+    """The contact-normal roses of all contacts (studies.fabric.rose)."""
     c = sim.contacts()
-    n = np.asarray(c["normal"]).reshape(-1, 3)
-    fn = np.asarray(c["normal_force_N"]).reshape(-1)
-    nb = int(round(180.0 / ROSE_BIN_DEG))
-    out = {"n_contacts": int(len(fn)), "bin_edges_deg": [ROSE_BIN_DEG * k for k in range(nb + 1)]}
-    for name, (a, b) in ROSE_PLANES.items():
-        u, v = n[:, a], n[:, b]
-        ang = np.degrees(np.arctan2(v, u)) % 180.0
-        proj = np.hypot(u, v)
-        idx = np.minimum((ang // ROSE_BIN_DEG).astype(int), nb - 1)
-        cnt = np.bincount(idx, minlength=nb).astype(float)
-        fsum = np.bincount(idx, weights=fn * proj, minlength=nb)
-        out[name] = {"share": (cnt / max(len(fn), 1)).tolist(),
-                     "mean_projected_normal_force_N": np.where(cnt > 0, fsum / np.maximum(cnt, 1), 0.0).tolist()}
-    return out
+    return rose(c["normal"], c["normal_force_N"])
 
 
 class PTTracker:

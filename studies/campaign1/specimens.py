@@ -7,9 +7,6 @@ state (its sidecar) or, for a file without one, from its contact table
 (studies.history_transfer)."""
 from __future__ import annotations
 
-import fcntl
-import hashlib
-import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -21,6 +18,7 @@ import engine_ext as ee
 from studies import specimen as S
 from studies import specimen_io
 from studies.campaign1.config import CAMPAIGN, E_TOLERANCE, QUICK, REFERENCE_N, SPECIMEN_SEED, STEPS_PER_CYCLE_N
+from studies.filelock import FileLock, lock_path
 from studies.history_transfer import state_with_history
 from studies.specimen.cache import SpecimenCache
 
@@ -79,26 +77,8 @@ def check_target_specimen(path, e, n, seed=None):
     return spec, state, None
 
 
-class FileLock:
-    """Exclusive advisory lock (fcntl.flock) on a lock file, released on exit."""
-
-    def __init__(self, path):
-        self.path = str(path)
-
-    def __enter__(self):
-        self.fh = open(self.path, "a")
-        fcntl.flock(self.fh.fileno(), fcntl.LOCK_EX)
-        return self
-
-    def __exit__(self, *exc):
-        fcntl.flock(self.fh.fileno(), fcntl.LOCK_UN)
-        self.fh.close()
-        return False
-
-
 def _lock_path(p):
-    h = hashlib.sha256(str(Path(p).resolve()).encode()).hexdigest()[:16]
-    return Path(tempfile.gettempdir()) / f"campaign1_specimen_{h}.lock"
+    return lock_path(p, "campaign1_specimen")
 
 
 def target_specimen(e, mode="quick", n=None, seed=SPECIMEN_SEED, cache=None, threads=1, quiet=False):

@@ -1,0 +1,260 @@
+"""Campaign 2's report over the runs in a folder (each OUT/<label>/summary.json): the runs table
+(campaign_summary.csv, README.md), the "thesis against this run" table of every chapter-5
+finding (spec/campaigns.md), each marked agrees / disagrees / not testable here by a stated
+measured criterion, and the comparison figures (tau-gamma of every amplitude; the frequency
+study)."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from engine_ext import atomic_io
+
+AGREE, DISAGREE, UNTESTED = "agrees", "disagrees", "not testable here"
+
+
+def load_runs(out):
+    runs = []
+    for p in sorted(Path(out).glob("*/summary.json")):
+        s = json.loads(p.read_text())
+        s["label"] = p.parent.name
+        runs.append(s)
+    return runs
+
+
+def _pick(runs, boundary="walls", programme=None, amplitude=None, frequency=None, thesis_rate=None):
+    out = []
+    for r in runs:
+        if r["boundary"] != boundary or (programme and r["programme"] != programme):
+            continue
+        if amplitude is not None and abs(r["amplitude"] - amplitude) > 1e-9:
+            continue
+        if frequency is not None and (r["frequency_hz"] is None or abs(r["frequency_hz"] - frequency) > 1e-6):
+            continue
+        out.append(r)
+    return out
+
+
+def _timeseries(out, label):
+    from studies.campaign2.measures import COL
+    p = Path(out) / label / "timeseries.csv"
+    rows = [l for l in p.read_text().splitlines() if l and not l.startswith("#")][1:]
+    return np.array([[float(v) for v in l.split(",")] for l in rows]), COL
+
+
+def _s(v, f="{:.3g}"):
+    return "-" if v is None else f.format(v)
+
+
+def _mark(ok, measured, criterion):
+    if ok is None:
+        return UNTESTED, measured, criterion
+    return (AGREE if ok else DISAGREE), measured, criterion
+
+
+def _cyclic_2hz(runs, A):
+    """The walled cyclic run at amplitude A at the thesis's 2 Hz, or the quick mode's raised
+    frequency when it is the only one (small amplitudes)."""
+    rs = _pick(runs, programme="cyclic", amplitude=A)
+    at2 = [r for r in rs if abs(r["frequency_hz"] - 2.0) < 1e-6]
+    if at2:
+        return at2[0]
+    base = [r for r in rs if r["frequency_hz"] > 2.0 and not r["config"].get("over_limit")]
+    return base[0] if base else None
+
+
+def findings(out, runs):
+    """[(finding, mark, measured, criterion)]."""
+    F = []
+    mono = _pick(runs, programme="monotonic")
+    m = mono[0] if mono else None
+
+    def add(text, mark):
+        F.append((text,) + mark)
+
+    if m:
+        R, C = _timeseries(out, m["label"])
+        g = R[:, C["gamma"]]
+        gpt = m["gamma_phase_transformation"]
+        add("Monotonic: contractive to about 0.2 %", _mark(None if gpt is None else 0.0005 <= gpt <= 0.01,
+            "p' minimum at gamma = " + ("none" if gpt is None else f"{100 * gpt:.3g} %"), "gamma_PT in [0.05, 1] %"))
+        add("Monotonic: peak tau and p' at about 40 %", _mark(0.25 <= m["gamma_at_peak_tau"] <= 0.55,
+            f"peak tau {m['tau_peak_kPa']:.1f} kPa at {100 * m['gamma_at_peak_tau']:.0f} %; peak p' "
+            f"{R[:, C['p_kPa']].max():.1f} kPa at {100 * g[int(np.argmax(R[:, C['p_kPa']]))]:.0f} %",
+            "gamma at peak tau in [25, 55] %"))
+        late = R[g >= 0.6]
+        cv = float(np.std(late[:, C["tau_kPa"]]) / abs(np.mean(late[:, C["tau_kPa"]]))) if len(late) else float("nan")
+        add("Monotonic: stable stress state from about 60 %", _mark(cv < 0.1 if math.isfinite(cv) else None,
+            f"tau over 60-100 %: mean {_s(m['tau_stable_kPa'], '{:.1f}')} kPa, std/mean {cv:.3f}", "std/mean of tau < 0.1"))
+        add("Monotonic: mean overlap at most 1.5 %", _mark(m["mean_overlap_max"] <= 0.015,
+            f"max of the mean overlap {100 * m['mean_overlap_max']:.3f} % (E = {m['parameters']['young_Pa']:.3g} Pa)",
+            "<= 1.5 %"))
+        zb, g0, wd = m["shear_band_z_over_H"], m["shear_band_first_gamma"], m["shear_band_width_over_d"]
+        zs = "none" if zb is None else f"{zb:.2f}"
+        ws = "-" if wd is None else f"{wd:.1f}"
+        gs = "-" if g0 is None else f"{100 * g0:.0f} %"
+        add("Monotonic: Couette-like flow below about 30 %, then a band near the top wall",
+            _mark(zb is not None and zb > 0.6 and g0 is not None and g0 >= 0.15,
+                  f"band at z/H = {zs}, width {ws} d, steady from gamma = {gs}",
+                  "band z/H > 0.6, appearing at gamma >= 15 %"))
+        a = R[g > 0.1, C["angle_s1_x_deg"]]
+        sd = float(np.std((a - np.median(a) + 90) % 180 - 90)) if len(a) else float("nan")
+        add("Monotonic: the sigma_1 direction is stable after 10 %", _mark(sd < 5.0 if len(a) else None,
+            f"std of the sigma_1 angle in zx over gamma > 10 %: {sd:.2f} deg (median {np.median(a):.1f} deg)",
+            "std < 5 deg"))
+        k = int(np.argmax(R[:, C["Phi_d"]]))
+        add("Monotonic: Phi_d peaks at about 10 %, then steadies", _mark(0.03 <= g[k] <= 0.25,
+            f"Phi_d max {R[k, C['Phi_d']]:.3f} at {100 * g[k]:.1f} %; at 50 % {m['phi_d_at_50pct']:.3f}, at 100 % "
+            f"{m['phi_d_at_100pct']:.3f}", "gamma at max Phi_d in [3, 25] %"))
+        sel = g > 0.1
+        ade = float(np.nanmedian(R[sel, C["angle_de1_phi1_deg"]]))
+        asf = float(np.nanmedian(R[sel, C["angle_s1_phi1_deg"]]))
+        add("Monotonic: (d eps)_1-Phi_1 below 10 deg, sigma_1-Phi_1 about 0 deg", _mark(ade < 10 and asf < 5,
+            f"medians over gamma > 10 %: {ade:.1f} deg and {asf:.1f} deg", "< 10 deg and < 5 deg"))
+        add("Monotonic: f_s high below 20 %, about 0 by 20-40 %, then near 0",
+            _mark(m["f_s_at_10pct"] > 2 * max(m["f_s_at_50pct"], 1e-6) and m["f_s_at_100pct"] < 0.02,
+                  f"f_s (cube) at 10 / 50 / 100 %: {m['f_s_at_10pct']:.3f} / {m['f_s_at_50pct']:.3f} / "
+                  f"{m['f_s_at_100pct']:.3f}", "f_s(10 %) > 2 f_s(50 %), f_s(100 %) < 0.02"))
+        z = R[:, C["Z"]]
+        add("Monotonic: Z first drops, then follows p', then stays constant",
+            _mark(z.min() < z[0] and float(np.std(z[g >= 0.6])) < 0.1,
+                  f"Z {z[0]:.2f} at start, min {z.min():.2f} at {100 * g[int(np.argmin(z))]:.1f} %, "
+                  f"{z[-1]:.2f} at 100 % (std over 60-100 %: {np.std(z[g >= 0.6]):.3f})",
+                  "min below the start, std over 60-100 % < 0.1"))
+        dc = m["D_c"]
+        if len(dc) >= 3:
+            d0, d50, d100 = dc[0]["D_c"], min(dc, key=lambda d: abs(d["gamma"] - 0.5))["D_c"], dc[-1]["D_c"]
+            add("Monotonic: D_c rises, then is constant after 50 %", _mark(d100 > d0 and abs(d100 / d50 - 1) < 0.05,
+                f"D_c {d0:.4f} at 0, {d50:.4f} at 50 %, {d100:.4f} at 100 %", "D_c(100) > D_c(0); |D_c(100)/D_c(50) - 1| < 5 %"))
+    for A, text in ((0.001, "Cyclic 2 Hz: 0.1 % liquefies"),):
+        r = _cyclic_2hz(runs, A)
+        add(text, _mark(None if r is None else r["liquefied"], "no run" if r is None else
+            f"liquefied {r['liquefied']} at cycle {r['cycles_to_liquefaction']} ({r['frequency_hz']:.3g} Hz)",
+            "p'_cube < 1 kPa"))
+    for A in (0.005, 0.01):
+        r = _cyclic_2hz(runs, A)
+        add(f"Cyclic 2 Hz: {100 * A:g} % shows phase transformation, then liquefies",
+            _mark(None if r is None else (r["gamma_phase_transformation"] is not None and r["liquefied"]),
+                  "no run" if r is None else f"PT at gamma {r['gamma_phase_transformation']}, liquefied "
+                  f"{r['liquefied']} at cycle {r['cycles_to_liquefaction']} ({r['frequency_hz']:.3g} Hz)",
+                  "a p' minimum then a rise, and p' < 1 kPa"))
+    for A in (0.05, 0.10):
+        r = _cyclic_2hz(runs, A)
+        if r is None:
+            add(f"Cyclic 2 Hz: {100 * A:g} % recovers stiffness after liquefaction, then fades", _mark(None, "no run", ""))
+            continue
+        R, C = _timeseries(out, r["label"])
+        per = r["config"]["outputs_per_cycle"]
+        lc = r["cycles_to_liquefaction"]
+        after = R[R[:, C["cycle"]] > (lc or 1e9) + 0.5]
+        pmax = [float(after[(after[:, C["cycle"]] > c) & (after[:, C["cycle"]] <= c + 1), C["p_kPa"]].max())
+                for c in range(int(lc or 0) + 1, int(R[-1, C["cycle"]])) if len(after)]
+        rec = bool(pmax) and max(pmax) > 5.0
+        add(f"Cyclic 2 Hz: {100 * A:g} % recovers stiffness after liquefaction, then fades to complete liquefaction",
+            _mark(r["liquefied"] and rec, f"liquefied at cycle {lc}; p' peaks per later cycle "
+                  f"{', '.join(f'{v:.1f}' for v in pmax)} kPa; stop {r['stop']} ({r['frequency_hz']:.3g} Hz)",
+                  "liquefies, and p' recovers above 5 kPa in a later cycle"))
+    big = [_cyclic_2hz(runs, A) for A in (0.5, 1.0)]
+    if all(big) and m:
+        t50, t100 = big[0]["tau_stable_kPa"], big[1]["tau_stable_kPa"]
+        ok = None if None in (t50, t100, m["tau_stable_kPa"]) else \
+            (abs(t50 / t100 - 1) < 0.25 and max(t50, t100) < m["tau_stable_kPa"])
+        bands = [b["shear_band_z_over_H"] for b in big]
+        add("Cyclic 50 % and 100 %: a constant tau about the same at both, below the monotonic one",
+            _mark(ok, f"tau stable {_s(t50)} / {_s(t100)} kPa; monotonic {_s(m['tau_stable_kPa'])} kPa",
+                  "|t50/t100 - 1| < 25 % and both below the monotonic"))
+        add("Cyclic 50 % and 100 %: a band near the top", _mark(all(b is not None and b > 0.6 for b in bands),
+            f"band z/H {bands}", "z/H > 0.6 in the last cycle"))
+        add("Cyclic 50 % and 100 %: Phi_d about 0.15", _mark(all(abs(b["phi_d_final"] - 0.15) < 0.05 for b in big),
+            f"Phi_d final {big[0]['phi_d_final']:.3f} / {big[1]['phi_d_final']:.3f}", "within 0.05 of 0.15"))
+    else:
+        add("Cyclic 50 % and 100 %: constant tau, band, Phi_d 0.15", _mark(None, "runs missing", ""))
+    for A in (0.5, 1.0):
+        fs = {f: _pick(runs, programme="cyclic", amplitude=A, frequency=f) for f in (2.0, 5.0, 10.0, 50.0)}
+        have = {f: v[0] for f, v in fs.items() if v}
+        if len(have) == 4:
+            liq = {f: have[f]["liquefied"] for f in have}
+            ok = (not liq[2.0]) and (not liq[5.0]) and liq[10.0] and liq[50.0]
+            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", _mark(ok,
+                "liquefied: " + ", ".join(f"{f:g} Hz {liq[f]}" for f in sorted(liq)) + "; peak I at p'0: " +
+                ", ".join(f"{have[f]['config']['inertial_number_at_p0']:.2g}" for f in sorted(have)),
+                "as the thesis"))
+        else:
+            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", _mark(None,
+                f"runs at {sorted(have)} Hz only", ""))
+    add("Frequency: no effect from 0.1 to 10 %", _mark(None, "the frequency study here covers 50 % and 100 % only "
+        "(quick mode already raises the small amplitudes' frequency)", ""))
+    return F
+
+
+def write_report(out, quiet=False):
+    out = Path(out)
+    runs = load_runs(out)
+    if not runs:
+        raise ValueError(f"out: no campaign-2 runs (*/summary.json) in {out}")
+    keys = ("label", "boundary", "programme", "amplitude", "frequency_hz", "rate_per_s", "n_particles", "stop",
+            "tau_peak_kPa", "gamma_at_peak_tau", "p_at_peak_kPa", "tau_stable_kPa", "gamma_phase_transformation",
+            "shear_band_z_over_H", "shear_band_width_over_d", "phi_d_final", "f_s_final", "Z_final", "liquefied",
+            "cycles_to_liquefaction", "max_inertial_number", "volume_rel_change", "energy_error_rel_max",
+            "wall_time_s")
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(keys)
+    for r in runs:
+        w.writerow([r.get(k) for k in keys])
+    atomic_io.atomic_write_text(out / "campaign_summary.csv", buf.getvalue())
+    F = findings(out, runs)
+    fmt = lambda v, f="{:.3g}": "-" if v is None else (f.format(v) if isinstance(v, float) else str(v))
+    L = ["# Campaign 2 report (thesis ch. 5)", "", f"Runs in {out}: {len(runs)}. Generated by "
+         "`yade -n -x studies/large_strain.py --report --out OUT`. Conventions: compression-positive; gamma > 0 when "
+         "the bottom wall moves +x; tau = sigma_zx of the measurement cube; Z over the whole specimen.", "",
+         "## Runs", "", "| run | programme | A | f [Hz] | stop | tau peak [kPa] | at gamma | tau stable [kPa] | "
+         "gamma_PT | band z/H, width/d | Phi_d end | liquefied (cycle) | max I | wall [s] |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in runs:
+        L.append(f"| {r['label']} | {r['programme']} | {fmt(r['amplitude'])} | {fmt(r['frequency_hz'])} | {r['stop']} | "
+                 f"{r['tau_peak_kPa']:.2f} | {100 * r['gamma_at_peak_tau']:.1f} % | {fmt(r['tau_stable_kPa'])} | "
+                 f"{fmt(r['gamma_phase_transformation'])} | {fmt(r['shear_band_z_over_H'], '{:.2f}')}, "
+                 f"{fmt(r['shear_band_width_over_d'], '{:.1f}')} | {r['phi_d_final']:.3f} | "
+                 f"{fmt(r.get('liquefied'))} ({fmt(r.get('cycles_to_liquefaction'))}) | "
+                 f"{fmt(r['max_inertial_number'])} | {r['wall_time_s']:.0f} |")
+    L += ["", "## Thesis against this run", "", "| finding (thesis ch. 5) | mark | measured | criterion |",
+          "|---|---|---|---|"]
+    L += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in F]
+    atomic_io.atomic_write_text(out / "README.md", "\n".join(L) + "\n")
+    atomic_io.atomic_write_text(out / "findings.json", json.dumps(
+        [dict(finding=a, mark=b, measured=c, criterion=d) for a, b, c, d in F], indent=1))
+    comparison_figure(out, runs)
+    if not quiet:
+        print("\n".join(L), flush=True)
+    return dict(runs=len(runs), findings=[dict(finding=a, mark=b) for a, b, _, _ in F])
+
+
+def comparison_figure(out, runs):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    walls = [r for r in runs if r["boundary"] == "walls"]
+    if not walls:
+        return
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for r in sorted(walls, key=lambda r: (r["programme"], r["amplitude"], r["frequency_hz"] or 0)):
+        R, C = _timeseries(out, r["label"])
+        lab = "monotonic" if r["programme"] == "monotonic" else \
+            f"{100 * r['amplitude']:g} %, {r['frequency_hz']:.3g} Hz"
+        ax[0].plot(100 * R[:, C["gamma"]], R[:, C["tau_kPa"]], lw=0.6, label=lab)
+        ax[1].plot(R[:, C["p_kPa"]], R[:, C["tau_kPa"]], lw=0.6)
+    ax[0].set(xlabel="gamma [%]", ylabel="tau [kPa]")
+    ax[1].set(xlabel="p' [kPa]", ylabel="tau [kPa]")
+    ax[0].legend(fontsize=6)
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle("campaign 2, walled specimen: every run")
+    fig.tight_layout()
+    fig.savefig(out / "all_runs_tau.png", dpi=110)
+    plt.close(fig)

@@ -1,0 +1,297 @@
+"""Campaign 2's walled specimen, prepared as the thesis prepared it (ch. 5): periodic in x and y,
+rigid walls top and bottom (E = 1e11 Pa, frictionless during consolidation), poured under
+g = 9.81 m/s², compressed vertically under K0 (the periodic section is fixed, the top wall is
+a stress servo) until p' = 100 kPa in the measurement cube, then g set to 0 and the servo
+converged again. The specimen is cached as a dem-specimen file with its exact engine-state
+sidecar, made once per (mode size, seed) and shared by every run of the campaign (yade-batch
+rows wait on a lock while the first one builds it).
+
+Preparation steps (every one recorded in the file's provenance):
+1. a loose jittered lattice (spacing >= 1.1 d across and up, jitter 0.02 d), seeded;
+2. pour: gravity on, the top wall far above, until the kinetic energy is below 1e-4 of its peak;
+3. the top wall is brought down, clear of the particles, to half a diameter above the heap;
+4. K0: the top wall's servo on sigma'_v, with the target corrected until the cube's p' is
+   100 kPa within 1 %; 5. g = 0 and the servo converged once more.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+import engine_ext as ee
+
+from studies import REPO_ROOT
+from studies import specimen as S
+from studies import specimen_io
+from studies.campaign2.config import C, CUBE_M, P0_PA, STEPS_PER_CYCLE_N, material
+from studies.filelock import FileLock, lock_path
+
+PROCEDURE = "studies.campaign2.specimen (poured under g between two walls, K0 by the top wall's servo, g = 0)"
+PROCEDURE_VERSION = 1
+G_M_PER_S2 = 9.81
+BOTTOM, TOP = 0, 1                        # wall indices
+LATTICE_XY, LATTICE_Z, JITTER = 1.1, 1.1, 0.02    # x d: the jittered neighbours stay 1.06 d apart
+REST_FRACTION = 1e-4
+P_TOLERANCE = 0.01                        # |p'_cube / 100 kPa - 1|
+SERVO = dict(max_speed_m_per_s=0.02, relaxation_steps=1000.0, stress_tolerance=3e-3, unbalanced_tolerance=0.01,
+             hold_steps=300)
+DEFAULT_CACHE = REPO_ROOT / "results" / "specimens" / "campaign2"
+
+
+def log(msg, quiet=False):
+    if not quiet:
+        print(msg, flush=True)
+
+
+def cube_bounds(sim, cube_m=CUBE_M):
+    """(lo, hi) Cartesian corners of the measurement cube: centred between the walls and in the
+    section; in a section no wider than the cube it spans the periodic width."""
+    H = np.asarray(sim.cell_H_m)
+    zb, zt = sorted(sim.wall_positions_m()[:2])
+    zc = 0.5 * (zb + zt)
+    lo, hi = np.zeros(3), np.zeros(3)
+    for a in (0, 1):
+        L = H[a, a]
+        lo[a], hi[a] = (0.0, L) if L <= cube_m * (1 + 1e-9) else (0.5 * (L - cube_m), 0.5 * (L + cube_m))
+    lo[2], hi[2] = zc - 0.5 * cube_m, zc + 0.5 * cube_m
+    return lo, hi
+
+
+def in_box(x, lo, hi):
+    return np.all((x >= lo) & (x < hi), axis=1)
+
+
+def void_ratios(sim, cube_m=CUBE_M):
+    """(global e between the walls, e of the cube by particle centres), and the cube's particle count."""
+    x, r = np.asarray(sim.positions_m), np.asarray(sim.radii_m)
+    H = np.asarray(sim.cell_H_m)
+    zb, zt = sorted(sim.wall_positions_m()[:2])
+    vs = 4.0 / 3.0 * math.pi * r ** 3
+    V = H[0, 0] * H[1, 1] * (zt - zb)
+    lo, hi = cube_bounds(sim, cube_m)
+    m = in_box(x, lo, hi)
+    Vc = float(np.prod(hi - lo))
+    return V / vs.sum() - 1.0, Vc / vs[m].sum() - 1.0, int(m.sum())
+
+
+def cube_stress(sim, cube_m=CUBE_M):
+    lo, hi = cube_bounds(sim, cube_m)
+    s = np.asarray(sim.region_stress(tuple(lo), tuple(hi), fractional=False)["stress_Pa"])
+    return 0.5 * (s + s.T)
+
+
+def lattice(n, width_m, d, seed):
+    m = max(1, int(math.floor(width_m / (LATTICE_XY * d))))
+    a = width_m / m
+    per = m * m
+    layers = -(-n // per)
+    ij = [(i, j) for i in range(m) for j in range(m)]
+    x = np.array([((i + 0.5) * a, (j + 0.5) * a, 0.5 * d * 1.05 + k * LATTICE_Z * d)
+                  for k in range(layers) for (i, j) in ij])[:n]
+    rng = np.random.default_rng(seed)
+    return x + rng.uniform(-JITTER, JITTER, x.shape) * d
+
+
+def _run_until_rest(sim, chunk_s, max_s, min_s=0.0):
+    peak, t0 = 0.0, float(sim.time_s)
+    dt = float(sim.dt_s)
+    while True:
+        sim.run(int(round(chunk_s / dt)))
+        ke = float(sim.energy()["kinetic_J"])
+        peak = max(peak, ke)
+        t = float(sim.time_s) - t0
+        if (t >= min_s and ke < REST_FRACTION * peak) or t >= max_s:
+            return dict(t_s=t, ke_ratio=ke / peak if peak > 0 else 0.0, at_rest=bool(ke < REST_FRACTION * peak))
+
+
+def _servo(sim, target_Pa, max_s):
+    sim.set_wall_servo(TOP, target_Pa, **SERVO)
+    dt = float(sim.dt_s)
+    done, reason = sim.run(int(round(max_s / dt)))
+    sim.hold_wall(TOP)
+    return reason == "servo_converged", done
+
+
+def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False):
+    """(sim, record): the consolidated walled specimen (see the module's text). prep_mu: the
+    particles' sliding friction during the pour and K0 (default: the study's 0.5, as the thesis);
+    the study's is restored before g is set to 0."""
+    d, t_start = C.diameter_m, time.perf_counter()
+    x = lattice(n, width_m, d, seed)
+    r = np.full(n, 0.5 * d)
+    top0 = float(x[:, 2].max()) + d
+    Ew = young_Pa * C.wall_young_Pa / C.young_Pa
+    walls = [ee.plane_wall((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0),
+             ee.plane_wall((0.0, 0.0, top0), (0.0, 0.0, -1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0)]
+    opts = ee.options(rolling=True, twisting=True, gravity_m_per_s2=(0.0, 0.0, -G_M_PER_S2), threads=int(threads))
+    sim = ee.simulation(x, r, np.diag([width_m, width_m, top0 + d]), material=material(young_Pa, prep_mu), options=opts,
+                        walls=walls, periodic=(True, True, False), steps_per_cycle_N=STEPS_PER_CYCLE_N)
+    rec = dict(n_particles=n, width_m=width_m, seed=seed, young_Pa=young_Pa, wall_young_Pa=Ew, loose_top_m=top0,
+               dt_s=float(sim.dt_s))
+    t0 = math.sqrt(d / G_M_PER_S2)
+    fall = math.sqrt(2 * top0 / G_M_PER_S2)
+    rec["pour"] = _run_until_rest(sim, 2 * t0, max_s=fall + 400 * t0, min_s=fall)
+    heap = float((np.asarray(sim.positions_m)[:, 2] + r).max())
+    log(f"[campaign-2 specimen] poured: {rec['pour']['t_s']:.3f} s, heap top {heap * 1e3:.2f} mm "
+        f"({time.perf_counter() - t_start:.0f} s)", quiet)
+    # bring the top wall down to half a diameter above the heap (no contact on the way)
+    v = 1.0
+    gap = float(sim.wall_positions_m()[TOP]) - heap - 0.5 * d
+    sim.set_wall_velocity(TOP, (0.0, 0.0, -v))
+    sim.run(max(0, int(gap / v / float(sim.dt_s))))
+    sim.hold_wall(TOP)
+    target, passes = P0_PA * 3.0 / (1.0 + 2.0 * 0.5), []
+    for _ in range(6):
+        ok, steps = _servo(sim, target, max_s=0.2)
+        s = cube_stress(sim)
+        p = float(np.trace(s) / 3)
+        passes.append(dict(target_Pa=target, converged=ok, steps=int(steps), p_cube_Pa=p, K0_cube=float(
+            (s[0, 0] + s[1, 1]) / (2 * s[2, 2]))))
+        log(f"[campaign-2 specimen] K0 pass {len(passes)}: sigma'_v target {target / 1e3:.2f} kPa, p'_cube "
+            f"{p / 1e3:.2f} kPa, K0 {passes[-1]['K0_cube']:.3f} ({time.perf_counter() - t_start:.0f} s)", quiet)
+        if abs(p / P0_PA - 1.0) < P_TOLERANCE and ok:
+            break
+        target *= P0_PA / p
+    rec["k0_passes"] = passes
+    rec["prep_mu"] = C.mu if prep_mu is None else float(prep_mu)
+    if prep_mu is not None:
+        sim.material = material(young_Pa)
+    sim.set_gravity((0.0, 0.0, 0.0))
+    ok, steps = _servo(sim, target, max_s=0.2)
+    rec["gravity_off"] = dict(converged=ok, steps=int(steps))
+    sim.set_velocity_gradient(np.zeros((3, 3)))
+    rec.update(summary(sim))
+    rec["wall_time_s"] = time.perf_counter() - t_start
+    return sim, rec
+
+
+def summary(sim):
+    """sigma'_v0, K0, p', e (global and cube), Z and Zm of a walled specimen."""
+    s = cube_stress(sim)
+    ws = sim.wall_stresses()
+    e_g, e_c, n_c = void_ratios(sim)
+    cs = sim.contact_stats()
+    zb, zt = sorted(sim.wall_positions_m()[:2])
+    return dict(sigma_v_cube_Pa=float(s[2, 2]), sigma_h_cube_Pa=float(0.5 * (s[0, 0] + s[1, 1])),
+                p_cube_Pa=float(np.trace(s) / 3), K0_cube=float((s[0, 0] + s[1, 1]) / (2 * s[2, 2])),
+                sigma_v_top_wall_Pa=float(ws[TOP]["normal_stress_Pa"]), sigma_v_bottom_wall_Pa=float(ws[BOTTOM]["normal_stress_Pa"]),
+                e_global=float(e_g), e_cube=float(e_c), n_cube=n_c, height_m=float(zt - zb),
+                Z=float(cs["Z"]), Zm=float(cs["Zm"]), n0=int(cs["n0"]), n1=int(cs["n1"]),
+                mean_overlap_ratio=float(cs["mean_overlap_ratio"]))
+
+
+def specimen_file(cache, n, width_m, young_Pa, seed, prep_mu=None):
+    mu = "" if prep_mu is None else f"_prepmu{prep_mu:g}"
+    return Path(cache) / f"c2walls_n{int(n)}_w{width_m * 1e3:.4g}mm_E{young_Pa:.3g}{mu}_s{int(seed)}.npz"
+
+
+def check(path, spec):
+    """Refuses a specimen file that is not a walled campaign-2 specimen (one line, naming it)."""
+    prm = (spec.provenance or {}).get("parameters") or {}
+    if prm.get("campaign") != 2:
+        raise ValueError(f"specimen: {path} is a campaign-{prm.get('campaign', '?')} specimen; campaign 2 needs "
+                         "one made by studies.campaign2.specimen")
+    if len(spec.walls) != 2 or tuple(spec.periodic) != (True, True, False):
+        raise ValueError(f"specimen: {path} has {len(spec.walls)} walls and periodicity {tuple(spec.periodic)}; "
+                         "campaign 2 needs walls top and bottom with x-y periodicity")
+
+
+def _usable(p):
+    if not p.is_file():
+        return None, None, "not made yet"
+    try:
+        spec = specimen_io.load_specimen(str(p))
+        state = S.exact_state(p, spec)
+    except (specimen_io.SpecimenFileError, S.EngineStateError) as exc:
+        return None, None, f"unusable ({exc})"
+    prm = (spec.provenance or {}).get("parameters") or {}
+    if prm.get("procedure_version") != PROCEDURE_VERSION or prm.get("engine_build") != S.engine_fingerprint():
+        return None, None, "made by another procedure version or engine build"
+    return spec, state, None
+
+
+def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False):
+    """(path, Specimen, exact engine state), made on first use."""
+    p = specimen_file(cache, n, width_m, young_Pa, seed, prep_mu)
+    spec, state, why = _usable(p)
+    if spec is not None:
+        return p, spec, state
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(lock_path(p, "campaign2_specimen")):
+        spec, state, why = _usable(p)
+        if spec is not None:
+            return p, spec, state
+        log(f"[campaign-2 specimen] {p}: {why}; making it ({n} particles, section {width_m * 1e3:.4g} mm, "
+            f"E = {young_Pa:.3g} Pa)", quiet)
+        sim, rec = make(n, width_m, seed, young_Pa, prep_mu=prep_mu, threads=threads, quiet=quiet)
+        rec.update(campaign=2, procedure_version=PROCEDURE_VERSION, engine_build=S.engine_fingerprint(),
+                   boundary="walls")
+        S.save_simulation(sim, p, C, procedure=PROCEDURE, parameters=rec, seed=int(seed))
+        spec, state, why = _usable(p)
+        if spec is None:
+            raise RuntimeError(f"{p}: the specimen just made is not usable: {why}")
+        log(f"[campaign-2 specimen] saved {p}: sigma'_v0 {rec['sigma_v_cube_Pa'] / 1e3:.2f} kPa, K0 "
+            f"{rec['K0_cube']:.3f}, e {rec['e_global']:.4f} (cube {rec['e_cube']:.4f}), Z {rec['Z']:.2f} "
+            f"({rec['wall_time_s']:.0f} s)", quiet)
+        return p, spec, state
+
+
+def load_specimen_file(path):
+    """(Specimen, exact state) of a --specimen FILE, checked to be a walled campaign-2 one."""
+    spec = specimen_io.load_specimen(str(path))
+    check(path, spec)
+    return spec, S.exact_state(Path(path), spec)
+
+
+PERIODIC_PROCEDURE = ("studies.prepare.make_specimen (periodic cell: isotropic to 50 kPa, then K0 on p' to 100 kPa, "
+                      "with the study friction throughout)")
+
+
+def periodic_specimen(n, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False):
+    """(path, Specimen, exact state) of the fully periodic variant's specimen, made on first use:
+    the same particles K0-consolidated to p' = 100 kPa in a periodic cell (no walls, no gravity).
+    Its void ratio is what that preparation gives; it is reported beside the walled one's."""
+    mu_c = C.mu if prep_mu is None else float(prep_mu)
+    p = Path(cache) / (f"c2periodic_n{int(n)}_E{young_Pa:.3g}" + ("" if prep_mu is None else f"_prepmu{prep_mu:g}")
+                       + f"_s{int(seed)}.npz")
+    spec, state, why = _usable(p)
+    if spec is not None:
+        return p, spec, state
+    p.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(lock_path(p, "campaign2_specimen")):
+        spec, state, why = _usable(p)
+        if spec is not None:
+            return p, spec, state
+        from studies import prepare
+        log(f"[campaign-2 periodic specimen] {p}: {why}; making it ({n} particles)", quiet)
+        t0 = time.perf_counter()
+        sim, rec = prepare.make_specimen(n=int(n), diameter_m=C.diameter_m, young_Pa=young_Pa,
+                                         density_kg_m3=C.density_kg_m3, mu=C.mu, mu_rolling=C.mu_rolling,
+                                         restitution=C.restitution, mu_compaction=mu_c, target_Pa=P0_PA,
+                                         k0_on_mean_stress=True, seed=int(seed), threads=int(threads), quiet=quiet)
+        rec = {k: v for k, v in rec.items() if k != "timestep"}
+        s = np.asarray(sim.stress_Pa())
+        cs = sim.contact_stats()
+        rec.update(K0=float((s[0, 0] + s[1, 1]) / (2 * s[2, 2])), p_Pa=float(np.trace(s) / 3),
+                   sigma_v_Pa=float(s[2, 2]), Z=float(cs["Z"]), Zm=float(cs["Zm"]), campaign=2, boundary="periodic",
+                   procedure_version=PROCEDURE_VERSION, engine_build=S.engine_fingerprint(),
+                   wall_time_s=time.perf_counter() - t0)
+        S.save_simulation(sim, p, C, procedure=PERIODIC_PROCEDURE, parameters=rec, seed=int(seed))
+        spec, state, why = _usable(p)
+        if spec is None:
+            raise RuntimeError(f"{p}: the specimen just made is not usable: {why}")
+        log(f"[campaign-2 periodic specimen] saved {p}: e {rec['e']:.4f}, K0 {rec['K0']:.3f} "
+            f"({rec['wall_time_s']:.0f} s)", quiet)
+        return p, spec, state
+
+
+def load_periodic_file(path):
+    spec = specimen_io.load_specimen(str(path))
+    prm = (spec.provenance or {}).get("parameters") or {}
+    if prm.get("campaign") != 2 or spec.walls or tuple(spec.periodic) != (True, True, True):
+        raise ValueError(f"specimen: {path} is not a periodic campaign-2 specimen (campaign "
+                         f"{prm.get('campaign', '?')}, {len(spec.walls)} walls)")
+    return spec, S.exact_state(Path(path), spec)
