@@ -7,3 +7,32 @@ import sys
 
 def in_yade() -> bool:
     return "yade" in sys.modules and hasattr(builtins, "O")
+
+
+def wait_if_batch() -> None:
+    """Under yade-batch, tell the batch this job is done (a no-op elsewhere)."""
+    if in_yade():
+        from yade import utils
+        utils.waitIfBatch()
+
+
+def entry(main, *args, **kwargs):
+    """A study script's entry: refused options exit with status 2 and the one-line message
+    (naming the parameter and the allowed range)."""
+    try:
+        return main(*args, **kwargs)
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr, flush=True)
+        sys.exit(2)
+
+
+def script_argv(argv, table_argv):
+    """The options of a study script: argv if given, else a yade-batch row's (table_argv(), None
+    outside a batch), else the command line's."""
+    if argv is not None:
+        return argv
+    if in_yade():
+        t = table_argv()
+        if t is not None:
+            return t
+    return sys.argv[1:]

@@ -169,4 +169,4 @@ def test_cli_refuses_bad_amplitude_in_one_line():
     p = subprocess.run([sys.executable, str(ROOT / "studies" / "large_strain.py"), "--cyclic", "--amplitude", "250"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
-    assert p.stderr.strip().count("\n") == 0 and "amplitude: must be in (0, 2]" in p.stderr
+    assert p.stderr.strip().count("\n") == 0 and "amplitude: must be in (0, 200] percent" in p.stderr

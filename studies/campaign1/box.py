@@ -22,9 +22,9 @@ import numpy as np
 
 from studies import prepare
 from studies import specimen as S
-from studies import specimen_io
 from studies.campaign1.config import CAMPAIGN as C
-from studies.campaign1.specimens import FileLock, _lock_path, log
+from studies.campaign1.specimens import log
+from studies.specimen import cached
 from studies.runner import Column
 
 BOX_PROCEDURE = "studies.campaign1.box (studies.prepare.make_specimen in a box of six cell-face walls)"
@@ -49,33 +49,18 @@ def box_specimen_file(cache, n, seed):
 
 
 def _usable(p, n, seed):
-    if not p.is_file():
-        return None, None, "not made yet"
-    try:
-        spec = specimen_io.load_specimen(str(p))
-        state = S.exact_state(p, spec)
-    except (specimen_io.SpecimenFileError, S.EngineStateError) as exc:
-        return None, None, f"unusable ({exc})"
-    prm = (spec.provenance or {}).get("parameters") or {}
-    if prm.get("box_procedure_version") != BOX_PROCEDURE_VERSION or prm.get("engine_build") != S.engine_fingerprint():
-        return None, None, "made by another procedure version or engine build"
-    if len(spec.radii_m) != int(n) or (spec.provenance or {}).get("seed") != int(seed):
-        return None, None, "another size or seed"
-    return spec, state, None
+    def same(spec):
+        if len(spec.radii_m) != int(n) or (spec.provenance or {}).get("seed") != int(seed):
+            return "another size or seed"
+        return None
+    return cached.usable(p, "box_procedure_version", BOX_PROCEDURE_VERSION, same)
 
 
 def box_specimen(n, seed, cache, threads=1, quiet=False):
     """(path, Specimen, exact engine state) of the campaign-1 box specimen of n particles, made on
     first use (see the module's text) and kept in <cache>/box/."""
-    p = box_specimen_file(cache, n, seed)
-    spec, state, why = _usable(p, n, seed)
-    if spec is not None:
-        return p, spec, state
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(_lock_path(p)):
-        spec, state, why = _usable(p, n, seed)
-        if spec is not None:
-            return p, spec, state
+
+    def make(p, why):
         log(f"[box specimen] {p}: {why}; making a {n}-particle campaign-1 specimen in a box of six walls", quiet)
         t0 = time.perf_counter()
         sim, rec = prepare.make_specimen(n=int(n), diameter_m=C.diameter_m, young_Pa=C.young_Pa,
@@ -88,12 +73,11 @@ def box_specimen(n, seed, cache, threads=1, quiet=False):
                    box_procedure_version=BOX_PROCEDURE_VERSION, engine_build=S.engine_fingerprint(), campaign=1,
                    wall_time_s=time.perf_counter() - t0)
         S.save_simulation(sim, p, C, procedure=BOX_PROCEDURE, parameters=rec, seed=int(seed))
-        spec, state, why = _usable(p, n, seed)
-        if spec is None:
-            raise RuntimeError(f"{p}: the box specimen just made is not usable: {why}")
         log(f"[box specimen] saved {p}: e = {rec['e']:.4f}, K0 = {rec['K0']:.3f}, p' = {rec['p_Pa'] / 1e3:.2f} kPa "
             f"({rec['wall_time_s']:.0f} s)", quiet)
-        return p, spec, state
+
+    return cached.made_once(box_specimen_file(cache, n, seed), lambda p: _usable(p, n, seed), make,
+                            "campaign1_specimen")
 
 
 def measure_row(sim, V0_m3):

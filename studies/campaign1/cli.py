@@ -18,7 +18,7 @@ from studies.campaign1.config import BOUNDARIES, FAMILIES, SPECIMEN_SEED, run_co
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
-from studies.yade_host import in_yade
+from studies.yade_host import entry, in_yade, wait_if_batch
 
 
 def build_parser(family=None):
@@ -180,11 +180,7 @@ def _yade_bridge():
 def run_script(family):
     """Entry of studies/sh.py, love.py and rayleigh.py: refused options exit with status 2 and
     the message with the numbers."""
-    try:
-        main(family=family)
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
-        sys.exit(2)
+    entry(main, family=family)
 
 
 def main(argv=None, family=None):
@@ -213,9 +209,7 @@ def main(argv=None, family=None):
         results.append(run_path(cfg, out, resume=resume, figures=not args.no_figures, quiet=args.quiet,
                                 bridge=bridge))
     update_rnde(out)
-    if yade_mode:
-        from yade import utils
-        utils.waitIfBatch()
+    wait_if_batch()
     return results
 
 

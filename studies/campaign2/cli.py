@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
+from studies import runner
 from studies.campaign2.config import run_config
 from studies.campaign2.run import run_shear
-from studies.yade_host import in_yade
+from studies.yade_host import entry, script_argv, wait_if_batch
 
 
 def build_parser():
@@ -61,11 +61,7 @@ def build_parser():
                     "results/campaign2/<mode>)")
     ap.add_argument("--report", action="store_true", help="only write the campaign report of the runs in OUT "
                     "(summary table, thesis-against-this-run findings, comparison figures)")
-    r = ap.add_mutually_exclusive_group()
-    r.add_argument("--resume", action="store_true", help="require a checkpoint and resume from it")
-    r.add_argument("--fresh", action="store_true", help="ignore and replace an existing checkpoint")
-    ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--quiet", action="store_true")
+    runner.add_run_options(ap)
     return ap
 
 
@@ -96,6 +92,10 @@ def _yade_table_argv():
 
 
 def config_from_args(a):
+    if a.amplitude is not None and not (0.0 < a.amplitude <= 200.0):
+        raise ValueError(f"amplitude: must be in (0, 200] percent, found {a.amplitude!r}")
+    if a.strain is not None and not (0.0 < a.strain <= 200.0):
+        raise ValueError(f"strain: must be in (0, 200] percent, found {a.strain!r}")
     return run_config(programme=a.programme, amplitude=None if a.amplitude is None else a.amplitude / 100.0,
                       frequency_hz=a.frequency, rate_per_s=a.rate, mode=a.mode, boundary=a.boundary,
                       cycles=a.cycles, n=a.n, seed=a.seed, threads=a.threads, allow_over_limit=a.allow_over_limit,
@@ -103,34 +103,22 @@ def config_from_args(a):
 
 
 def main(argv=None):
-    yade_mode = in_yade()
-    if argv is None:
-        argv = sys.argv[1:]
-        if yade_mode:
-            t = _yade_table_argv()
-            argv = t if t is not None else argv
-    a = build_parser().parse_args(argv)
+    a = build_parser().parse_args(script_argv(argv, _yade_table_argv))
     out = Path(a.out) if a.out else ROOT / "results" / "campaign2" / a.mode
     if a.report:
         from studies.campaign2 import report
         result = report.write_report(out, quiet=a.quiet)
     else:
         cfg = config_from_args(a)
-        resume = "always" if a.resume else ("never" if a.fresh else "auto")
+        resume = runner.resume_mode(a)
         result = run_shear(cfg, out, resume=resume, figures=not a.no_figures, quiet=a.quiet)
         if not a.quiet and result:
             print(f"[{cfg['label']}] peak tau {result['tau_peak_kPa']:.2f} kPa at gamma "
                   f"{100 * result['gamma_at_peak_tau']:.1f} %, p' {result['p_at_peak_kPa']:.2f} kPa; stop "
                   f"{result['stop']}; wall {result['wall_time_s']:.0f} s; outputs in {out / cfg['label']}", flush=True)
-    if yade_mode:
-        from yade import utils
-        utils.waitIfBatch()
+    wait_if_batch()
     return result
 
 
 def run_script():
-    try:
-        main()
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
-        sys.exit(2)
+    entry(main)

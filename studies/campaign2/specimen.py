@@ -27,7 +27,7 @@ from studies import REPO_ROOT
 from studies import specimen as S
 from studies import specimen_io
 from studies.campaign2.config import C, CUBE_M, P0_PA, STEPS_PER_CYCLE_N, material
-from studies.filelock import FileLock, lock_path
+from studies.specimen import cached
 
 PROCEDURE = "studies.campaign2.specimen (poured under g between two walls, K0 by the top wall's servo, g = 0)"
 PROCEDURE_VERSION = 1
@@ -200,43 +200,25 @@ def check(path, spec):
 
 
 def _usable(p):
-    if not p.is_file():
-        return None, None, "not made yet"
-    try:
-        spec = specimen_io.load_specimen(str(p))
-        state = S.exact_state(p, spec)
-    except (specimen_io.SpecimenFileError, S.EngineStateError) as exc:
-        return None, None, f"unusable ({exc})"
-    prm = (spec.provenance or {}).get("parameters") or {}
-    if prm.get("procedure_version") != PROCEDURE_VERSION or prm.get("engine_build") != S.engine_fingerprint():
-        return None, None, "made by another procedure version or engine build"
-    return spec, state, None
+    return cached.usable(p, "procedure_version", PROCEDURE_VERSION)
 
 
 def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False):
     """(path, Specimen, exact engine state), made on first use."""
-    p = specimen_file(cache, n, width_m, young_Pa, seed, prep_mu)
-    spec, state, why = _usable(p)
-    if spec is not None:
-        return p, spec, state
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(lock_path(p, "campaign2_specimen")):
-        spec, state, why = _usable(p)
-        if spec is not None:
-            return p, spec, state
+
+    def build(p, why):
         log(f"[campaign-2 specimen] {p}: {why}; making it ({n} particles, section {width_m * 1e3:.4g} mm, "
             f"E = {young_Pa:.3g} Pa)", quiet)
         sim, rec = make(n, width_m, seed, young_Pa, prep_mu=prep_mu, threads=threads, quiet=quiet)
         rec.update(campaign=2, procedure_version=PROCEDURE_VERSION, engine_build=S.engine_fingerprint(),
                    boundary="walls")
         S.save_simulation(sim, p, C, procedure=PROCEDURE, parameters=rec, seed=int(seed))
-        spec, state, why = _usable(p)
-        if spec is None:
-            raise RuntimeError(f"{p}: the specimen just made is not usable: {why}")
         log(f"[campaign-2 specimen] saved {p}: sigma'_v0 {rec['sigma_v_cube_Pa'] / 1e3:.2f} kPa, K0 "
             f"{rec['K0_cube']:.3f}, e {rec['e_global']:.4f} (cube {rec['e_cube']:.4f}), Z {rec['Z']:.2f} "
             f"({rec['wall_time_s']:.0f} s)", quiet)
-        return p, spec, state
+
+    return cached.made_once(specimen_file(cache, n, width_m, young_Pa, seed, prep_mu), _usable, build,
+                            "campaign2_specimen")
 
 
 def load_specimen_file(path):
@@ -257,14 +239,8 @@ def periodic_specimen(n, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, thre
     mu_c = C.mu if prep_mu is None else float(prep_mu)
     p = Path(cache) / (f"c2periodic_n{int(n)}_E{young_Pa:.3g}" + ("" if prep_mu is None else f"_prepmu{prep_mu:g}")
                        + f"_s{int(seed)}.npz")
-    spec, state, why = _usable(p)
-    if spec is not None:
-        return p, spec, state
-    p.parent.mkdir(parents=True, exist_ok=True)
-    with FileLock(lock_path(p, "campaign2_specimen")):
-        spec, state, why = _usable(p)
-        if spec is not None:
-            return p, spec, state
+
+    def build(p, why):
         from studies import prepare
         log(f"[campaign-2 periodic specimen] {p}: {why}; making it ({n} particles)", quiet)
         t0 = time.perf_counter()
@@ -280,12 +256,10 @@ def periodic_specimen(n, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, thre
                    procedure_version=PROCEDURE_VERSION, engine_build=S.engine_fingerprint(),
                    wall_time_s=time.perf_counter() - t0)
         S.save_simulation(sim, p, C, procedure=PERIODIC_PROCEDURE, parameters=rec, seed=int(seed))
-        spec, state, why = _usable(p)
-        if spec is None:
-            raise RuntimeError(f"{p}: the specimen just made is not usable: {why}")
         log(f"[campaign-2 periodic specimen] saved {p}: e {rec['e']:.4f}, K0 {rec['K0']:.3f} "
             f"({rec['wall_time_s']:.0f} s)", quiet)
-        return p, spec, state
+
+    return cached.made_once(p, _usable, build, "campaign2_specimen")
 
 
 def load_periodic_file(path):

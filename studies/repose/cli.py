@@ -6,14 +6,14 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
+from studies import runner
 from studies.repose import report
 from studies.repose.config import SWEEP_MU_ROLLING, THESIS_ANGLE_DEG, run_config
 from studies.repose.run import run_scene
-from studies.yade_host import in_yade
+from studies.yade_host import entry, script_argv, wait_if_batch
 
 
 def build_parser():
@@ -54,11 +54,7 @@ def build_parser():
                     "thesis's for the campaign, 30.9 for campaign 1)")
     ap.add_argument("--sweep", type=float, nargs="+", default=list(SWEEP_MU_ROLLING), help="mu_r values of the "
                     "calibration sweep (default " + " ".join(f"{v:g}" for v in SWEEP_MU_ROLLING) + ")")
-    r = ap.add_mutually_exclusive_group()
-    r.add_argument("--resume", action="store_true", help="require a checkpoint and resume from it")
-    r.add_argument("--fresh", action="store_true", help="ignore and replace an existing checkpoint")
-    ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--quiet", action="store_true")
+    runner.add_run_options(ap)
     return ap
 
 
@@ -86,15 +82,9 @@ def _yade_table_argv():
 
 
 def main(argv=None):
-    yade_mode = in_yade()
-    if argv is None:
-        argv = sys.argv[1:]
-        if yade_mode:
-            t = _yade_table_argv()
-            argv = t if t is not None else argv
-    a = build_parser().parse_args(argv)
+    a = build_parser().parse_args(script_argv(argv, _yade_table_argv))
     out = Path(a.out) if a.out else ROOT / "results" / "angle_of_repose" / a.mode
-    resume = "always" if a.resume else ("never" if a.fresh else "auto")
+    resume = runner.resume_mode(a)
 
     def cfg_for(mu_rolling, seed=a.seed):
         return run_config(campaign=a.campaign, mode=a.mode, mu=a.mu, mu_rolling=mu_rolling, seed=seed, n=a.n,
@@ -119,15 +109,9 @@ def main(argv=None):
                   f"{result['angle_azimuthal_spread_deg']:.2f} deg; thesis {cfg['thesis_angle_deg']} deg; "
                   f"KE/peak {result['kinetic_energy_ratio_at_measure']:.1e}; wall {result['wall_time_s']:.0f} s; "
                   f"outputs in {out / cfg['label']}", flush=True)
-    if yade_mode:
-        from yade import utils
-        utils.waitIfBatch()
+    wait_if_batch()
     return result
 
 
 def run_script():
-    try:
-        main()
-    except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
-        sys.exit(2)
+    entry(main)
