@@ -92,7 +92,7 @@ def summarize(cfg, info, st, result):
         D_c=[dict(gamma=d["gamma"], cycle=d["cycle"], D_c=d["D_c"]) for d in st["dc"]],
         specimen=dict(file=info["specimen"], sha=info["specimen_sha"],
                       **{k: rec.get(k) for k in ("sigma_v_cube_Pa", "K0_cube", "p_cube_Pa", "e_global", "e_cube",
-                                                 "Z", "Zm", "height_m", "e", "K0", "p_Pa")}),
+                                                 "Z", "Zm", "height_m", "e", "K0", "p_Pa", "sigma_v_Pa")}),
         parameters=dict(diameter_m=C.diameter_m, density_kg_m3=C.density_kg_m3, young_Pa=cfg["young_Pa"],
                         wall_young_Pa=cfg["wall_young_Pa"], mu=C.mu, mu_rolling=C.mu_rolling,
                         restitution=C.restitution, stiffness_ratio=C.stiffness_ratio, p0_Pa=cfg["p0_Pa"],
@@ -154,7 +154,8 @@ def readme(cfg, summ):
     if cfg["notes"]:
         L += ["Scaling and departures from the thesis:", ""] + [f"- {n}" for n in cfg["notes"]] + [""]
     L += ["| quantity | value |", "|---|---|",
-          f"| specimen sigma'_v0 (cube) | {v(sp.get('sigma_v_cube_Pa') and sp['sigma_v_cube_Pa'] / 1e3)} kPa |",
+          f"| specimen sigma'_v0 (cube; periodic: cell) | "
+          f"{v((sp.get('sigma_v_cube_Pa') or sp.get('sigma_v_Pa') or float('nan')) / 1e3)} kPa |",
           f"| specimen K0 (cube), e global, e cube | {v(sp.get('K0_cube') or sp.get('K0'))}, "
           f"{v(sp.get('e_global') or sp.get('e'))}, {v(sp.get('e_cube'))} |",
           f"| peak tau, at gamma, p' there | {summ['tau_peak_kPa']:.3f} kPa, {100 * summ['gamma_at_peak_tau']:.2f} %, "

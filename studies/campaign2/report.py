@@ -215,7 +215,7 @@ def specimen_lines(runs):
         if sp["file"] in seen:
             continue
         seen.add(sp["file"])
-        sv = sp.get("sigma_v_cube_Pa")
+        sv = sp.get("sigma_v_cube_Pa") or sp.get("sigma_v_Pa")
         L.append(f"| {Path(sp['file']).name} | {r['boundary']} | {fmt(r['config'].get('prep_mu'))} | "
                  f"{fmt(sv and sv / 1e3)} | {fmt(sp.get('K0_cube') or sp.get('K0'))} | "
                  f"{fmt((sp.get('p_cube_Pa') or sp.get('p_Pa') or 0) / 1e3)} | {fmt(sp.get('e_global') or sp.get('e'))} | "
@@ -280,9 +280,15 @@ def write_report(out, quiet=False):
 
 
 def _prep_label(r):
-    mu = r["config"].get("prep_mu")
-    return "the thesis's preparation (friction 0.5 throughout)" if mu is None else \
+    """The group a run's findings belong to: its preparation, and its E when not the mode's."""
+    from studies.campaign2.config import SIZES
+    c = r["config"]
+    mu = c.get("prep_mu")
+    s = "the thesis's preparation (friction 0.5 throughout)" if mu is None else \
         f"preparation experiment (friction {mu:g} during the pour and K0)"
+    if abs(c["young_Pa"] / SIZES[c["mode"]]["young_Pa"] - 1) > 1e-12:
+        s += f", E = {c['young_Pa']:.3g} Pa"
+    return s
 
 
 def comparison_figure(out, runs, prep):
@@ -306,6 +312,6 @@ def comparison_figure(out, runs, prep):
         a.grid(alpha=0.3)
     fig.suptitle(f"campaign 2, walled specimen, {prep}")
     fig.tight_layout()
-    mu = walls[0]["config"].get("prep_mu")
-    fig.savefig(out / ("all_runs_tau.png" if mu is None else f"all_runs_tau_prepmu{mu:g}.png"), dpi=110)
+    tag = "".join(ch if ch.isalnum() or ch in ".-" else "_" for ch in prep)[:80]
+    fig.savefig(out / f"all_runs_tau_{tag}.png", dpi=110)
     plt.close(fig)

@@ -119,11 +119,13 @@ class ShearStudy(runner.Study):
         return in_box(x, np.asarray(self.info["cube_lo_m"]), np.asarray(self.info["cube_hi_m"]))
 
     def _stress(self, sim):
+        """Love-Weber of the cube (periodic: of the whole cell), from the last force evaluation: the
+        same at output 0, straight after the specimen's state is restored, as after a step."""
         if self.walls:
-            s = np.asarray(sim.region_stress(tuple(self.info["cube_lo_m"]), tuple(self.info["cube_hi_m"]),
-                                             fractional=False)["stress_Pa"])
+            r = sim.region_stress(tuple(self.info["cube_lo_m"]), tuple(self.info["cube_hi_m"]), fractional=False)
         else:
-            s = np.asarray(sim.stress_Pa())
+            r = sim.region_stress((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), fractional=True)
+        s = np.asarray(r["stress_Pa"])
         return 0.5 * (s + s.T)
 
     def measure(self, sim):
@@ -145,8 +147,7 @@ class ShearStudy(runner.Study):
             rate = gamma_of(c, t)[1]
         else:
             g, rate = gamma_of(c, t)
-            sw = np.asarray(sim.stress_Pa())
-            tau_w, sv_w = float(sw[2, 0]), float(sw[2, 2])
+            tau_w, sv_w = float(s[2, 0]), float(s[2, 2])
         con, wts = M.cube_contacts(sim, mask)
         F, fs, fr = M.cube_fabric(con, wts)
         de = M.strain_increment(np.asarray(st["x_prev"]), du, mask)

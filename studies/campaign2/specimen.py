@@ -143,7 +143,23 @@ def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False):
     sim.set_wall_velocity(TOP, (0.0, 0.0, -v))
     sim.run(max(0, int(gap / v / float(sim.dt_s))))
     sim.hold_wall(TOP)
-    target, passes = P0_PA * 3.0 / (1.0 + 2.0 * 0.5), []
+    target, rec["k0_passes"] = _k0_passes(sim, P0_PA * 3.0 / (1.0 + 2.0 * 0.5), t_start, quiet)
+    rec["prep_mu"] = C.mu if prep_mu is None else float(prep_mu)
+    if prep_mu is not None:
+        sim.material = material(young_Pa)
+    sim.set_gravity((0.0, 0.0, 0.0))
+    ok, steps = _servo(sim, target, max_s=0.2)
+    rec["gravity_off"] = dict(converged=ok, steps=int(steps))
+    sim.set_velocity_gradient(np.zeros((3, 3)))
+    rec.update(summary(sim))
+    rec["wall_time_s"] = time.perf_counter() - t_start
+    return sim, rec
+
+
+def _k0_passes(sim, target, t_start, quiet):
+    """Top-wall servo passes on sigma'_v, the target corrected until p' of the cube is 100 kPa
+    within 1 %: (the last target, the record of each pass)."""
+    passes = []
     for _ in range(6):
         ok, steps = _servo(sim, target, max_s=0.2)
         s = cube_stress(sim)
@@ -155,17 +171,7 @@ def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False):
         if abs(p / P0_PA - 1.0) < P_TOLERANCE and ok:
             break
         target *= P0_PA / p
-    rec["k0_passes"] = passes
-    rec["prep_mu"] = C.mu if prep_mu is None else float(prep_mu)
-    if prep_mu is not None:
-        sim.material = material(young_Pa)
-    sim.set_gravity((0.0, 0.0, 0.0))
-    ok, steps = _servo(sim, target, max_s=0.2)
-    rec["gravity_off"] = dict(converged=ok, steps=int(steps))
-    sim.set_velocity_gradient(np.zeros((3, 3)))
-    rec.update(summary(sim))
-    rec["wall_time_s"] = time.perf_counter() - t_start
-    return sim, rec
+    return target, passes
 
 
 def summary(sim):
