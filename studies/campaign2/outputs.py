@@ -44,6 +44,19 @@ def band_history(cfg, info, layers, rows):
     return out
 
 
+def stable_tau(cfg, R):
+    """tau_stable (kPa): monotonic, the mean tau over gamma in [0.6, 1.0]; cyclic, the mean |tau|
+    over the last cycle where |gamma| >= 0.6 x the amplitude. None when no output qualifies."""
+    R = np.asarray(R, dtype=float)
+    g, tau = R[:, COL["gamma"]], R[:, COL["tau_kPa"]]
+    if cfg["programme"] == "monotonic":
+        sel = (g >= STABLE_FROM) & (g <= 1.0 + 1e-9)
+        return float(tau[sel].mean()) if sel.any() else None
+    last = np.arange(len(R)) >= len(R) - cfg["outputs_per_cycle"]
+    sel = last & (np.abs(g) >= STABLE_FROM * cfg["amplitude"])
+    return float(np.abs(tau[sel]).mean()) if sel.any() else None
+
+
 def phase_transformation_gamma(st):
     return None if st.get("pt") is None else float(st["pt"]["gamma"])
 
@@ -55,16 +68,11 @@ def summarize(cfg, info, st, result):
     k_pk = int(np.argmax(np.abs(tau)))
     bands = band_history(cfg, info, st["layers"], result.rows)
     A = cfg["amplitude"]
+    tau_stable = stable_tau(cfg, R)
     if cfg["programme"] == "monotonic":
-        sel = (g >= STABLE_FROM) & (g <= 1.0 + 1e-9)
-        tau_stable = float(tau[sel].mean()) if sel.any() else None
         late = [b for b in bands if b[1] >= STABLE_FROM]
     else:
-        per = cfg["outputs_per_cycle"]
-        last = np.arange(len(R)) >= len(R) - per
-        sel = last & (np.abs(g) >= STABLE_FROM * A)
-        tau_stable = float(np.abs(tau[sel]).mean()) if sel.any() and A >= STABLE_FROM else None
-        late = [b for b in bands if b[0] >= len(R) - per - 1]
+        late = [b for b in bands if b[0] >= len(R) - cfg["outputs_per_cycle"] - 1]
     found = [b for b in late if b[2] is not None]
     has_band = bool(late) and len(found) >= 0.5 * len(late)
     rec = info.get("specimen_record", {})
@@ -82,7 +90,7 @@ def summarize(cfg, info, st, result):
         gamma_at_peak_tau=float(g[k_pk]), tau_peak_kPa=float(abs(tau[k_pk])), p_at_peak_kPa=float(p[k_pk]),
         tau_stable_kPa=tau_stable, tau_stable_definition=(
             "mean tau over gamma in [0.6, 1.0]" if cfg["programme"] == "monotonic" else
-            "mean |tau| in the last cycle where |gamma| >= 0.6 x amplitude (amplitudes >= 60 % only)"),
+            "mean |tau| in the last cycle where |gamma| >= 0.6 x amplitude"),
         shear_band_z_over_H=_f(np.median([b[2] for b in found])) if has_band else None,
         shear_band_width_over_d=_f(np.median([b[3] for b in found])) if has_band else None,
         shear_band_first_gamma=next((b[1] for b in bands if b[2] is not None and cfg["programme"] == "monotonic"

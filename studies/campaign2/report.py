@@ -19,10 +19,15 @@ AGREE, DISAGREE, UNTESTED = "agrees", "disagrees", "not testable here"
 
 
 def load_runs(out):
+    """The summaries of the runs in out, with tau_stable taken again from each timeseries by the
+    one definition (studies.campaign2.outputs.stable_tau), so that summaries written before a
+    change of it read the same."""
+    from studies.campaign2.outputs import stable_tau
     runs = []
     for p in sorted(Path(out).glob("*/summary.json")):
         s = json.loads(p.read_text())
         s["label"] = p.parent.name
+        s["tau_stable_kPa"] = stable_tau(s["config"], _timeseries(out, s["label"])[0])
         runs.append(s)
     return runs
 
@@ -49,6 +54,22 @@ def _timeseries(out, label):
 
 def _s(v, f="{:.3g}"):
     return "-" if v is None else f.format(v)
+
+
+def phase_transformation(R, C):
+    """(gamma at the first p' minimum followed by a rise of 1 kPa, None) within the first loading;
+    (None, gamma of output 1) when p' rises from the first output on (the turn lies below the
+    output interval)."""
+    p, g = R[:, C["p_kPa"]], R[:, C["gamma"]]
+    if len(p) > 2 and p[1] > p[0]:
+        return None, float(g[1])
+    k_min = 0
+    for k in range(1, len(p)):
+        if p[k] < p[k_min]:
+            k_min = k
+        elif p[k] - p[k_min] > 1.0:
+            return float(g[k_min]), None
+    return None, None
 
 
 def _mark(ok, measured, criterion):
@@ -80,9 +101,13 @@ def findings(out, runs):
     if m:
         R, C = _timeseries(out, m["label"])
         g = R[:, C["gamma"]]
-        gpt = m["gamma_phase_transformation"]
-        add("Monotonic: contractive to about 0.2 %", _mark(None if gpt is None else 0.0005 <= gpt <= 0.01,
-            "p' minimum at gamma = " + ("none" if gpt is None else f"{100 * gpt:.3g} %"), "gamma_PT in [0.05, 1] %"))
+        gpt, first = phase_transformation(R, C)
+        if gpt is None and first is not None:
+            add("Monotonic: contractive to about 0.2 %", _mark(None, f"p' rises from the first output (gamma = "
+                f"{100 * first:.2g} %): phase transformation below the output interval", "gamma_PT in [0.05, 1] %"))
+        else:
+            add("Monotonic: contractive to about 0.2 %", _mark(None if gpt is None else 0.0005 <= gpt <= 0.01,
+                "p' minimum at gamma = " + ("none" if gpt is None else f"{100 * gpt:.3g} %"), "gamma_PT in [0.05, 1] %"))
         add("Monotonic: peak tau and p' at about 40 %", _mark(0.25 <= m["gamma_at_peak_tau"] <= 0.55,
             f"peak tau {m['tau_peak_kPa']:.1f} kPa at {100 * m['gamma_at_peak_tau']:.0f} %; peak p' "
             f"{R[:, C['p_kPa']].max():.1f} kPa at {100 * g[int(np.argmax(R[:, C['p_kPa']]))]:.0f} %",
@@ -134,14 +159,14 @@ def findings(out, runs):
     for A, text in ((0.001, "Cyclic 2 Hz: 0.1 % liquefies"),):
         r = _cyclic_2hz(runs, A)
         add(text, _mark(None if r is None else r["liquefied"], "no run" if r is None else
-            f"liquefied {r['liquefied']} at cycle {r['cycles_to_liquefaction']} ({r['frequency_hz']:.3g} Hz)",
+            f"liquefied {r['liquefied']} at cycle {_s(r['cycles_to_liquefaction'])} ({r['frequency_hz']:.3g} Hz)",
             "p'_cube < 1 kPa"))
     for A in (0.005, 0.01):
         r = _cyclic_2hz(runs, A)
         add(f"Cyclic 2 Hz: {100 * A:g} % shows phase transformation, then liquefies",
             _mark(None if r is None else (r["gamma_phase_transformation"] is not None and r["liquefied"]),
-                  "no run" if r is None else f"PT at gamma {r['gamma_phase_transformation']}, liquefied "
-                  f"{r['liquefied']} at cycle {r['cycles_to_liquefaction']} ({r['frequency_hz']:.3g} Hz)",
+                  "no run" if r is None else f"PT at gamma {_s(r['gamma_phase_transformation'])}, liquefied "
+                  f"{r['liquefied']} at cycle {_s(r['cycles_to_liquefaction'])} ({r['frequency_hz']:.3g} Hz)",
                   "a p' minimum then a rise, and p' < 1 kPa"))
     for A in (0.05, 0.10):
         r = _cyclic_2hz(runs, A)
@@ -156,7 +181,7 @@ def findings(out, runs):
                 for c in range(int(lc or 0) + 1, int(R[-1, C["cycle"]])) if len(after)]
         rec = bool(pmax) and max(pmax) > 5.0
         add(f"Cyclic 2 Hz: {100 * A:g} % recovers stiffness after liquefaction, then fades to complete liquefaction",
-            _mark(r["liquefied"] and rec, f"liquefied at cycle {lc}; p' peaks per later cycle "
+            _mark(r["liquefied"] and rec, f"liquefied at cycle {_s(lc)}; p' peaks per later cycle "
                   f"{', '.join(f'{v:.1f}' for v in pmax)} kPa; stop {r['stop']} ({r['frequency_hz']:.3g} Hz)",
                   "liquefies, and p' recovers above 5 kPa in a later cycle"))
     big = [_cyclic_2hz(runs, A) for A in (0.5, 1.0)]
@@ -267,6 +292,7 @@ def write_report(out, quiet=False):
         L += ["", f"## Thesis against this run: {prep}", "", "| finding (thesis ch. 5) | mark | measured | criterion |",
               "|---|---|---|---|"]
         L += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in F]
+    L += boundary_lines(out, runs)
     atomic_io.atomic_write_text(out / "README.md", "\n".join(L) + "\n")
     atomic_io.atomic_write_text(out / "findings.json", json.dumps(
         {prep: [dict(finding=a, mark=b, measured=c, criterion=d) for a, b, c, d in F] for prep, F in allF.items()},
@@ -277,6 +303,31 @@ def write_report(out, quiet=False):
         print("\n".join(L), flush=True)
     return dict(runs=len(runs), findings=[dict(preparation=prep, finding=a, mark=b) for prep, F in allF.items()
                                           for a, b, _, _ in F])
+
+
+def boundary_lines(out, runs):
+    """The walled runs against the periodic cell's, programme by programme (same preparation)."""
+    key = lambda r: (_prep_label(r), r["programme"], round(r["amplitude"], 9), r["frequency_hz"])
+    per = {key(r): r for r in runs if r["boundary"] == "periodic"}
+    L = ["", "## Boundary: walls against the periodic cell", "",
+         "| programme | preparation | boundary | tau peak [kPa] | tau stable [kPa] | min p' after the first reversal "
+         "[kPa] | liquefied (cycle) | Phi_d end |", "|---|---|---|---|---|---|---|---|"]
+    rows = 0
+    for r in runs:
+        q = per.get(key(r)) if r["boundary"] == "walls" else None
+        if q is None:
+            continue
+        for x in (r, q):
+            R, C = _timeseries(out, x["label"])
+            g = R[:, C["gamma"]]
+            turn = int(np.argmax(np.abs(g))) if x["programme"] == "monotonic" else x["config"]["outputs_per_cycle"] // 4
+            after = R[turn:turn + max(1, x["config"].get("outputs_per_cycle", 1) // 2), C["p_kPa"]]
+            what = "monotonic" if x["programme"] == "monotonic" else f"{100 * x['amplitude']:g} % at {x['frequency_hz']:.3g} Hz"
+            L.append(f"| {what} | {_prep_label(x)} | {x['boundary']} | {x['tau_peak_kPa']:.1f} | {_s(x['tau_stable_kPa'])} | "
+                     f"{'-' if x['programme'] == 'monotonic' else f'{after.min():.1f}'} | "
+                     f"{_s(x.get('liquefied'), '{}')} ({_s(x.get('cycles_to_liquefaction'))}) | {x['phi_d_final']:.3f} |")
+            rows += 1
+    return L if rows else []
 
 
 def _prep_label(r):
