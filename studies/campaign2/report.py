@@ -194,7 +194,7 @@ def findings(out, runs):
             _mark(ok, f"tau stable {_s(t50)} / {_s(t100)} kPa; monotonic {_s(m['tau_stable_kPa'])} kPa",
                   "|t50/t100 - 1| < 25 % and both below the monotonic"))
         add("Cyclic 50 % and 100 %: a band near the top", _mark(all(b is not None and b > 0.6 for b in bands),
-            f"band z/H {bands}", "z/H > 0.6 in the last cycle"))
+            "band z/H " + " / ".join(_s(b, "{:.2f}") for b in bands), "z/H > 0.6 in the last cycle"))
         add("Cyclic 50 % and 100 %: Phi_d about 0.15", _mark(all(abs(b["phi_d_final"] - 0.15) < 0.05 for b in big),
             f"Phi_d final {big[0]['phi_d_final']:.3f} / {big[1]['phi_d_final']:.3f}", "within 0.05 of 0.15"))
     else:
