@@ -33,7 +33,6 @@ C = parameters.campaign(2)
 STEPS_PER_CYCLE_N = 15.0              # Eq. 3.23, as campaign 1
 THESIS_MONOTONIC_RATE_PER_S = 0.1     # spec: monotonic at 0.1 1/s, rate-independent
 THESIS_FREQUENCY_HZ = 2.0
-AMPLITUDES = (0.001, 0.005, 0.01, 0.05, 0.10, 0.50, 1.00)     # gamma amplitude (1 = 100 %)
 FREQUENCY_STUDY_HZ = (2.0, 5.0, 10.0, 50.0)
 MAX_AMPLITUDE = 2.0                   # refused above 200 %
 MONOTONIC_STRAIN = 1.0                # to gamma = 100 %

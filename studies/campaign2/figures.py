@@ -15,6 +15,14 @@ def _plt():
     return plt
 
 
+def _save(plt, fig, path, title=None):
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def _x(cfg, R):
     if cfg["programme"] == "monotonic":
         return 100 * R[:, COL["gamma"]], "gamma [%]"
@@ -33,10 +41,7 @@ def stress_figure(out, cfg, R):
     ax[2].set(xlabel="p' [kPa]", ylabel="tau [kPa]")
     for a in ax:
         a.grid(alpha=0.3)
-    fig.suptitle(f"{cfg['label']}: undrained simple shear (compression-positive)")
-    fig.tight_layout()
-    fig.savefig(out / "stress_paths.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, out / "stress_paths.png", f"{cfg['label']}: undrained simple shear (compression-positive)")
 
 
 def _profile_outputs(cfg, n):
@@ -70,10 +75,7 @@ def layer_figure(out, cfg, info, st, R):
     ax[0].legend(fontsize=7)
     for a in ax:
         a.grid(alpha=0.3)
-    fig.suptitle(f"{cfg['label']}: profiles over {nl} layers")
-    fig.tight_layout()
-    fig.savefig(out / "layer_profiles.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, out / "layer_profiles.png", f"{cfg['label']}: profiles over {nl} layers")
 
 
 def band_figure(out, cfg, info, bands):
@@ -88,9 +90,7 @@ def band_figure(out, cfg, info, bands):
     ax.set(xlabel="gamma [%]" if cfg["programme"] == "monotonic" else "cycle [-]", ylabel="band z / H",
            ylim=(0, 1), title="shear band: centre, bar = width (none: Couette-like)")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "shear_band.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, out / "shear_band.png")
 
 
 def indices_figure(out, cfg, st, R):
@@ -110,10 +110,7 @@ def indices_figure(out, cfg, st, R):
         a.plot(xs, [d["D_c"] for d in dc], "o-", ms=3)
     a.set(xlabel=xl, ylabel="D_c / R50 (cube)")
     a.grid(alpha=0.3)
-    fig.suptitle(f"{cfg['label']}: fabric and structure")
-    fig.tight_layout()
-    fig.savefig(out / "indices.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, out / "indices.png", f"{cfg['label']}: fabric and structure")
 
 
 def map_figure(out, cfg, info, st):
@@ -123,9 +120,7 @@ def map_figure(out, cfg, info, st):
     fig, axes = plt.subplots(1, len(st["maps"]), figsize=(4.5 * len(st["maps"]), 6), squeeze=False)
     for ax, m in zip(axes[0], st["maps"]):
         _map(fig, ax, info, m)
-    fig.tight_layout()
-    fig.savefig(out / "zx_volume_fraction.png", dpi=110)
-    plt.close(fig)
+    _save(plt, fig, out / "zx_volume_fraction.png")
 
 
 def _map(fig, ax, info, m):

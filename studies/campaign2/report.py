@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from engine_ext import atomic_io
+from studies.campaign2.config import FREQUENCY_STUDY_HZ
 
 AGREE, DISAGREE, UNTESTED = "agrees", "disagrees", "not testable here"
 
@@ -200,7 +201,7 @@ def findings(out, runs):
     else:
         add("Cyclic 50 % and 100 %: constant tau, band, Phi_d 0.15", _mark(None, "runs missing", ""))
     for A in (0.5, 1.0):
-        fs = {f: _pick(runs, programme="cyclic", amplitude=A, frequency=f) for f in (2.0, 5.0, 10.0, 50.0)}
+        fs = {f: _pick(runs, programme="cyclic", amplitude=A, frequency=f) for f in FREQUENCY_STUDY_HZ}
         have = {f: v[0] for f, v in fs.items() if v}
         if len(have) == 4:
             liq = {f: have[f]["liquefied"] for f in have}
