@@ -90,7 +90,7 @@ def summarize(cfg, info, st, result):
         gamma_at_peak_tau=float(g[k_pk]), tau_peak_kPa=float(abs(tau[k_pk])), p_at_peak_kPa=float(p[k_pk]),
         tau_stable_kPa=tau_stable, tau_stable_definition=(
             "mean tau over gamma in [0.6, 1.0]" if cfg["programme"] == "monotonic" else
-            "mean |tau| in the last cycle where |gamma| >= 0.6 x amplitude"),
+            "mean abs(tau) in the last cycle where abs(gamma) >= 0.6 x amplitude"),
         shear_band_z_over_H=_f(np.median([b[2] for b in found])) if has_band else None,
         shear_band_width_over_d=_f(np.median([b[3] for b in found])) if has_band else None,
         shear_band_first_gamma=next((b[1] for b in bands if b[2] is not None and cfg["programme"] == "monotonic"
