@@ -172,13 +172,18 @@ def centroid_distance(sim, in_cube, r50_m):
     return float(dc[in_cube].mean() / r50_m) if in_cube.any() else float("nan")
 
 
-def volume_fraction_map(x, r, z_lo, z_hi, width_x_m, area_m2, nx=20, nz=20):
-    """Solid fraction in nx x nz bins of the zx plane (averaged over y): exact along z (slab
-    volumes), by centre along x."""
+def volume_fraction_map(x, r, z_lo, z_hi, width_x_m, area_m2, d_m, nz=20):
+    """Solid fraction in bins of the zx plane (averaged over y). Along z there are nz slabs with
+    exact sphere-slab volumes. Along x the bins are at least 2 d wide, and each sphere is spread
+    over them by its exact slab fractions, periodic images included. The product of the two
+    fractions stands for the sphere-box volume: it conserves each sphere's volume, and it smooths
+    within a particle's size."""
+    nx = max(1, int(width_x_m // (2.0 * d_m)))
     ez = np.linspace(z_lo, z_hi, nz + 1)
-    ix = np.clip((np.mod(x[:, 0], width_x_m) / width_x_m * nx).astype(int), 0, nx - 1)
-    M = np.zeros((nz, nx))
-    for k in range(nz):
-        v = slab_volume(x[:, 2], r, ez[k], ez[k + 1])
-        M[k] = np.bincount(ix, weights=v, minlength=nx)
-    return M / ((area_m2 / nx) * (ez[1] - ez[0]))
+    ex = np.linspace(0.0, width_x_m, nx + 1)
+    xm = np.mod(x[:, 0], width_x_m)
+    vol = 4.0 / 3.0 * math.pi * r ** 3
+    Vz = np.stack([slab_volume(x[:, 2], r, ez[k], ez[k + 1]) for k in range(nz)], axis=1)      # N x nz
+    Fx = np.stack([sum(slab_volume(xm + s, r, ex[k], ex[k + 1]) for s in (-width_x_m, 0.0, width_x_m))
+                   for k in range(nx)], axis=1) / vol[:, None]                                  # N x nx
+    return (Vz.T @ Fx) / ((area_m2 / nx) * (ez[1] - ez[0]))

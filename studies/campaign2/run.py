@@ -198,7 +198,7 @@ class ShearStudy(runner.Study):
         if tag_map:
             st["maps"].append(dict(gamma=g, t_s=t, output=k, what=f"end of cycle {MAP_CYCLE}",
                                    phi=M.volume_fraction_map(x, r, info["z_lo_m"], info["z_hi_m"], info["width_m"],
-                                                             info["area_m2"]).tolist()))
+                                                             info["area_m2"], info["d_m"]).tolist()))
 
     def after_output(self, sim, k, rows, stop):
         c, st, row = self.cfg, self.st, rows[-1]
@@ -233,7 +233,7 @@ class ShearStudy(runner.Study):
         self.st["maps"].append(dict(gamma=result.rows[-1][COL["gamma"]], t_s=result.rows[-1][COL["t_s"]],
                                     output=result.outputs, what=f"end of the run ({result.stop})",
                                     phi=M.volume_fraction_map(x, r, info["z_lo_m"], info["z_hi_m"], info["width_m"],
-                                                              info["area_m2"]).tolist()))
+                                                              info["area_m2"], info["d_m"]).tolist()))
         return outputs.write_run(Path(outdir), self.cfg, self.info, self.st, result, figures=self.figures)
 
 
