@@ -57,8 +57,21 @@ def stable_tau(cfg, R):
     return float(np.abs(tau[sel]).mean()) if sel.any() else None
 
 
-def phase_transformation_gamma(st):
-    return None if st.get("pt") is None else float(st["pt"]["gamma"])
+def phase_transformation(R):
+    """(gamma at the first p' minimum followed by a rise of 1 kPa, None);
+    (None, gamma of output 1) when p' rises from the first output on (the turn lies below the
+    output interval)."""
+    R = np.asarray(R, dtype=float)
+    p, g = R[:, COL["p_kPa"]], R[:, COL["gamma"]]
+    if len(p) > 2 and p[1] > p[0]:
+        return None, float(g[1])
+    k_min = 0
+    for k in range(1, len(p)):
+        if p[k] < p[k_min]:
+            k_min = k
+        elif p[k] - p[k_min] > 1.0:
+            return float(g[k_min]), None
+    return None, None
 
 
 def summarize(cfg, info, st, result):
@@ -69,6 +82,7 @@ def summarize(cfg, info, st, result):
     bands = band_history(cfg, info, st["layers"], result.rows)
     A = cfg["amplitude"]
     tau_stable = stable_tau(cfg, R)
+    gpt, gpt_below = phase_transformation(R)
     if cfg["programme"] == "monotonic":
         late = [b for b in bands if b[1] >= STABLE_FROM]
     else:
@@ -85,8 +99,8 @@ def summarize(cfg, info, st, result):
         max_inertial_number_at_p_over_10kPa=_f(R[p > 10, COL["I"]].max()) if (p > 10).any() else None,
         volume_rel_change=float(np.abs(R[:, COL["volume_rel_change"]]).max()),
         energy_error_rel_max=float(np.abs(R[:, COL["energy_error_rel"]]).max()),
-        gamma_phase_transformation=phase_transformation_gamma(st),
-        p_at_phase_transformation_kPa=None if st.get("pt") is None else float(st["pt"]["p_kPa"]),
+        gamma_phase_transformation=gpt, gamma_phase_transformation_below=gpt_below,
+        p_at_phase_transformation_kPa=None if gpt is None else float(p[int(np.argmin(np.abs(g - gpt)))]),
         gamma_at_peak_tau=float(g[k_pk]), tau_peak_kPa=float(abs(tau[k_pk])), p_at_peak_kPa=float(p[k_pk]),
         tau_stable_kPa=tau_stable, tau_stable_definition=(
             "mean tau over gamma in [0.6, 1.0]" if cfg["programme"] == "monotonic" else

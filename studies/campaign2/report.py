@@ -15,6 +15,7 @@ import numpy as np
 
 from engine_ext import atomic_io
 from studies.campaign2.config import FREQUENCY_STUDY_HZ
+from studies.campaign2.outputs import phase_transformation
 
 AGREE, DISAGREE, UNTESTED = "agrees", "disagrees", "not testable here"
 
@@ -57,22 +58,6 @@ def _s(v, f="{:.3g}"):
     return "-" if v is None else f.format(v)
 
 
-def phase_transformation(R, C):
-    """(gamma at the first p' minimum followed by a rise of 1 kPa, None) within the first loading;
-    (None, gamma of output 1) when p' rises from the first output on (the turn lies below the
-    output interval)."""
-    p, g = R[:, C["p_kPa"]], R[:, C["gamma"]]
-    if len(p) > 2 and p[1] > p[0]:
-        return None, float(g[1])
-    k_min = 0
-    for k in range(1, len(p)):
-        if p[k] < p[k_min]:
-            k_min = k
-        elif p[k] - p[k_min] > 1.0:
-            return float(g[k_min]), None
-    return None, None
-
-
 def _mark(ok, measured, criterion):
     if ok is None:
         return UNTESTED, measured, criterion
@@ -102,7 +87,7 @@ def findings(out, runs):
     if m:
         R, C = _timeseries(out, m["label"])
         g = R[:, C["gamma"]]
-        gpt, first = phase_transformation(R, C)
+        gpt, first = phase_transformation(R)
         if gpt is None and first is not None:
             add("Monotonic: contractive to about 0.2 %", _mark(None, f"p' rises from the first output (gamma = "
                 f"{100 * first:.2g} %): phase transformation below the output interval", "gamma_PT in [0.05, 1] %"))

@@ -68,7 +68,7 @@ class ShearStudy(runner.Study):
         self.st = dict(t0_s=float(sim.time_s), step0=int(sim.step_count), x_prev=x.tolist(),
                        u=np.zeros_like(x).tolist(), e0_J=self._energy_sum(e), elastic0_J=float(e["elastic_J"]),
                        V0_m3=self._volume(sim), wall_x0_m=float(sim.wall_points_m()[BOTTOM][0]) if self.walls else 0.0,
-                       layers=[], roses=[], dc=[], maps=[], p_min_kPa=None, pt=None, liquefied_cycle=None,
+                       layers=[], roses=[], dc=[], maps=[], liquefied_cycle=None,
                        cycle_p_max_kPa=0.0)
 
     def set_controller(self, sim):
@@ -203,12 +203,6 @@ class ShearStudy(runner.Study):
     def after_output(self, sim, k, rows, stop):
         c, st, row = self.cfg, self.st, rows[-1]
         p = row[COL["p_kPa"]]
-        # phase transformation: p' rises by 1 % of p'0 above its running minimum (undrained dilation)
-        if st["pt"] is None:
-            if st["p_min_kPa"] is None or p < st["p_min_kPa"][0]:
-                st["p_min_kPa"] = [p, row[COL["gamma"]], k]
-            elif p - st["p_min_kPa"][0] > 0.01 * c["p0_Pa"] / 1e3 and st["p_min_kPa"][2] > 0:
-                st["pt"] = dict(gamma=st["p_min_kPa"][1], p_kPa=st["p_min_kPa"][0], output=st["p_min_kPa"][2])
         if c["programme"] == "cyclic":
             if st["liquefied_cycle"] is None and p < c["liquefaction_p_kPa"]:
                 st["liquefied_cycle"] = row[COL["cycle"]]
