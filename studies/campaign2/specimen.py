@@ -34,6 +34,7 @@ PROCEDURE_VERSION = 1
 G_M_PER_S2 = 9.81
 BOTTOM, TOP = 0, 1                        # wall indices
 LATTICE_XY, LATTICE_Z, JITTER = 1.1, 1.1, 0.02    # x d: the jittered neighbours stay 1.06 d apart
+POLY_FRACTION = 0.3                       # the polydisperse loose column's solid fraction
 REST_FRACTION = 1e-4
 P_TOLERANCE = 0.01                        # |p'_cube / 100 kPa - 1|
 SERVO = dict(max_speed_m_per_s=0.02, relaxation_steps=1000.0, stress_tolerance=3e-3, unbalanced_tolerance=0.01,
@@ -95,6 +96,36 @@ def lattice(n, width_m, d, seed):
     return x + rng.uniform(-JITTER, JITTER, x.shape) * d
 
 
+def poly_cloud(diameters_m, width_m, seed, solid_fraction=POLY_FRACTION):
+    """Non-overlapping positions of the given spheres (largest first) in an x-y periodic column of
+    section width_m, at the given solid fraction, by seeded random sequential addition; z from the
+    bottom wall up (a lattice as the monodisperse one would need 1.1 d_max spacing: a column far
+    too tall)."""
+    d = np.asarray(diameters_m, dtype=float)
+    order = np.argsort(-d, kind="stable")
+    height = float(np.sum(np.pi / 6 * d ** 3)) / (solid_fraction * width_m * width_m)
+    rng = np.random.default_rng(seed)
+    x = np.zeros((len(d), 3))
+    placed = []
+    for i in order:
+        r = 0.5 * d[i]
+        for _ in range(100000):
+            c = np.array([rng.uniform(0, width_m), rng.uniform(0, width_m), rng.uniform(r * 1.05, height - r)])
+            if placed:
+                P = x[placed]
+                dd = P - c
+                dd[:, :2] -= width_m * np.round(dd[:, :2] / width_m)
+                if np.any(np.einsum("ij,ij->i", dd, dd) < (0.5 * d[placed] + r) ** 2):
+                    continue
+            break
+        else:
+            raise RuntimeError(f"poly_cloud: no room for a sphere of d = {d[i] * 1e3:.3g} mm at solid fraction "
+                               f"{solid_fraction:g}")
+        x[i] = c
+        placed.append(i)
+    return x
+
+
 def _run_until_rest(sim, chunk_s, max_s, min_s=0.0):
     peak, t0 = 0.0, float(sim.time_s)
     dt = float(sim.dt_s)
@@ -115,19 +146,28 @@ def _servo(sim, target_Pa, max_s):
     return reason == "servo_converged", done
 
 
-def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False):
+def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False, diameters_m=None, pour_young_Pa=None):
     """(sim, record): the consolidated walled specimen (see the module's text). prep_mu: the
     particles' sliding friction during the pour and K0 (default: the study's 0.5, as the thesis);
-    the study's is restored before g is set to 0."""
+    the study's is restored before g is set to 0. diameters_m: a polydisperse specimen's sizes
+    (placed by poly_cloud); default n spheres of d = 1.8 mm on the jittered lattice.
+    pour_young_Pa: pour at this softer E (and its longer step), then K0 at young_Pa (the pour's
+    stresses are a few hundred Pa, where E hardly matters, and it is most of the steps)."""
     d, t_start = C.diameter_m, time.perf_counter()
-    x = lattice(n, width_m, d, seed)
-    r = np.full(n, 0.5 * d)
+    if diameters_m is None:
+        x = lattice(n, width_m, d, seed)
+        r = np.full(n, 0.5 * d)
+    else:
+        r = 0.5 * np.asarray(diameters_m, dtype=float)
+        x = poly_cloud(2 * r, width_m, seed)
+        d = float(2 * r.max())
     top0 = float(x[:, 2].max()) + d
-    Ew = young_Pa * C.wall_young_Pa / C.young_Pa
+    E_pour = young_Pa if pour_young_Pa is None else float(pour_young_Pa)
+    Ew = E_pour * C.wall_young_Pa / C.young_Pa
     walls = [ee.plane_wall((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0),
              ee.plane_wall((0.0, 0.0, top0), (0.0, 0.0, -1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0)]
     opts = ee.options(rolling=True, twisting=True, gravity_m_per_s2=(0.0, 0.0, -G_M_PER_S2), threads=int(threads))
-    sim = ee.simulation(x, r, np.diag([width_m, width_m, top0 + d]), material=material(young_Pa, prep_mu), options=opts,
+    sim = ee.simulation(x, r, np.diag([width_m, width_m, top0 + d]), material=material(E_pour, prep_mu), options=opts,
                         walls=walls, periodic=(True, True, False), steps_per_cycle_N=STEPS_PER_CYCLE_N)
     rec = dict(n_particles=n, width_m=width_m, seed=seed, young_Pa=young_Pa, wall_young_Pa=Ew, loose_top_m=top0,
                dt_s=float(sim.dt_s))
@@ -137,6 +177,13 @@ def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False):
     heap = float((np.asarray(sim.positions_m)[:, 2] + r).max())
     log(f"[campaign-2 specimen] poured: {rec['pour']['t_s']:.3f} s, heap top {heap * 1e3:.2f} mm "
         f"({time.perf_counter() - t_start:.0f} s)", quiet)
+    if E_pour != young_Pa:      # stiffen at rest under gravity; the step follows Eq. 3.23 (dt ~ E^-1/2)
+        sim.material = material(young_Pa, prep_mu)
+        sim.dt_s = float(sim.dt_s) * math.sqrt(E_pour / young_Pa)
+        for k in (BOTTOM, TOP):
+            sim.set_wall_law(k, young_Pa * C.wall_young_Pa / C.young_Pa, 0.0, 0.0, False, False)
+        rec.update(pour_young_Pa=E_pour, wall_young_Pa=young_Pa * C.wall_young_Pa / C.young_Pa,
+                   dt_pour_s=rec["dt_s"], dt_s=float(sim.dt_s))
     # bring the top wall down to half a diameter above the heap (no contact on the way)
     v = 1.0
     gap = float(sim.wall_positions_m()[TOP]) - heap - 0.5 * d
@@ -189,9 +236,23 @@ def summary(sim):
                 mean_overlap_ratio=float(cs["mean_overlap_ratio"]))
 
 
-def specimen_file(cache, n, width_m, young_Pa, seed, prep_mu=None):
+def specimen_file(cache, n, width_m, young_Pa, seed, prep_mu=None, poly=False, pour_young_Pa=None):
     mu = "" if prep_mu is None else f"_prepmu{prep_mu:g}"
-    return Path(cache) / f"c2walls_n{int(n)}_w{width_m * 1e3:.4g}mm_E{young_Pa:.3g}{mu}_s{int(seed)}.npz"
+    mu += "" if pour_young_Pa is None else f"_pourE{pour_young_Pa:.3g}"
+    return Path(cache) / (f"c2walls{'_poly' if poly else ''}_n{int(n)}_w{width_m * 1e3:.4g}mm_E{young_Pa:.3g}{mu}"
+                          f"_s{int(seed)}.npz")
+
+
+def poly_diameters(n, seed):
+    """(diameters, grading record) of the polydisperse specimen (campaign 3): Toyoura x10 cut at
+    1.06 mm and rescaled to D50 by mass = 1.8 mm (studies.grading.toyoura_campaign3), n drawn by
+    number, stratified, from a stream of the seed of its own."""
+    from studies import grading as G
+    table, ginfo = G.toyoura_campaign3(target_mean_m=C.diameter_m)
+    d = G.sample_diameters(table, int(n), np.random.default_rng([int(seed), 3]), method="stratified")
+    return d, dict(grading="Toyoura x10, cut at 1.06 mm, D50 by mass 1.8 mm (studies.grading.toyoura_campaign3)",
+                   final_cut_m=float(ginfo["final_cut_m"]), d_min_m=float(d.min()), d_max_m=float(d.max()),
+                   d50_mass_m=float(G.mean_sizes(table)["d50_mass"]))
 
 
 def check(path, spec):
@@ -209,13 +270,18 @@ def _usable(p):
     return cached.usable(p, "procedure_version", PROCEDURE_VERSION)
 
 
-def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False):
-    """(path, Specimen, exact engine state), made on first use."""
+def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False,
+                    poly=False, pour_young_Pa=None):
+    """(path, Specimen, exact engine state), made on first use; poly: the polydisperse grading of
+    campaign 3 (poly_diameters); pour_young_Pa: see make."""
 
     def build(p, why):
-        log(f"[campaign-2 specimen] {p}: {why}; making it ({n} particles, section {width_m * 1e3:.4g} mm, "
-            f"E = {young_Pa:.3g} Pa)", quiet)
-        sim, rec = make(n, width_m, seed, young_Pa, prep_mu=prep_mu, threads=threads, quiet=quiet)
+        log(f"[campaign-2 specimen] {p}: {why}; making it ({n} {'polydisperse ' if poly else ''}particles, section "
+            f"{width_m * 1e3:.4g} mm, E = {young_Pa:.3g} Pa)", quiet)
+        diam, grec = poly_diameters(n, seed) if poly else (None, {})
+        sim, rec = make(n, width_m, seed, young_Pa, prep_mu=prep_mu, threads=threads, quiet=quiet, diameters_m=diam,
+                        pour_young_Pa=pour_young_Pa)
+        rec.update(grec, poly=bool(poly))
         rec.update(campaign=2, procedure_version=PROCEDURE_VERSION, engine_build=S.engine_fingerprint(),
                    boundary="walls")
         S.save_simulation(sim, p, C, procedure=PROCEDURE, parameters=rec, seed=int(seed))
@@ -223,7 +289,7 @@ def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACH
             f"{rec['K0_cube']:.3f}, e {rec['e_global']:.4f} (cube {rec['e_cube']:.4f}), Z {rec['Z']:.2f} "
             f"({rec['wall_time_s']:.0f} s)", quiet)
 
-    return cached.made_once(specimen_file(cache, n, width_m, young_Pa, seed, prep_mu), _usable, build,
+    return cached.made_once(specimen_file(cache, n, width_m, young_Pa, seed, prep_mu, poly, pour_young_Pa), _usable, build,
                             "campaign2_specimen")
 
 

@@ -1,0 +1,128 @@
+"""Campaign 3 for one specimen: the cyclic stage (once, under a lock), then the reconsolidation
+branches (each its own run, in OUT/<label>/branch_*/), then the campaign summary (written by
+whichever process finishes the last branch of the main rate). Under yade-batch each row is a
+worker that takes every J-th branch, so the branches of both specimens run in parallel."""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from studies.campaign2.run import shear_simulation
+from studies.campaign3 import config as C3
+from studies.campaign3 import cyclic, outputs
+from studies.campaign3.reconsolidation import at_branch_point, run_branch, write_json
+from studies.filelock import FileLock, lock_path
+
+
+def branch_points(stage):
+    """{k: branch point} of the stage: the ends of the cycles before liquefaction, and 'liq'."""
+    L = stage["cycle_of_liquefaction"]
+    out = {}
+    for bp in stage["branch_points"]:
+        k = bp["cycle"]
+        if k == "liq" or L is None or k < L:
+            out[k] = bp
+    return out
+
+
+def select(stage, branches="all", worker=0, workers=1):
+    """The branch keys to run: 'all', or a comma list of cycle numbers and 'liq'; then every
+    workers-th one from worker."""
+    pts = branch_points(stage)
+    if branches == "all":
+        keys = sorted((k for k in pts if k != "liq")) + (["liq"] if "liq" in pts else [])
+    else:
+        keys = []
+        for tok in str(branches).split(","):
+            tok = tok.strip()
+            keys.append("liq" if tok == "liq" else _int(tok))
+    if not (isinstance(workers, int) and workers >= 1 and isinstance(worker, int) and 0 <= worker < workers):
+        raise ValueError(f"worker: must be an integer in [0, workers - 1] with workers >= 1, found {worker!r} of "
+                         f"{workers!r}")
+    return keys[worker::workers]
+
+
+def _int(tok):
+    try:
+        return int(tok)
+    except ValueError:
+        raise ValueError(f"branches: must be 'all' or a comma list of cycle numbers and 'liq', found {tok!r}") from None
+
+
+def run_one(ccfg, stage, k, out_root, rate_per_s=None, target_kPa=None, resume="auto", figures=True, quiet=False):
+    bcfg = C3.branch_config(ccfg, k, rate_per_s=rate_per_s, target_kPa=target_kPa,
+                            cycle_of_liquefaction=stage["cycle_of_liquefaction"],
+                            cycles_run=max([b["cycle"] for b in stage["branch_points"] if b["cycle"] != "liq"] or [0]))
+    bp_meta = branch_points(stage)[k]
+    state, bp = cyclic.load_branch_point(bp_meta["file"], ccfg, stage["specimen_sha"])
+    sim, info = shear_simulation(cyclic.shear_config(ccfg, stage["specimen"]), quiet=True)
+    sim.set_state(state)
+    at_branch_point(sim)
+    out = cyclic.stage_dir(out_root, ccfg) / bcfg["label"]
+    if not quiet:
+        print(f"[campaign3 {ccfg['label']}] branch {bcfg['label']}: from sigma'_v {bp['sigma_v_kPa']:.4g} kPa, "
+              f"top wall at {bcfg['rate_per_s']:g} 1/s", flush=True)
+    return run_branch(ccfg, bcfg, sim, info, bp, stage["specimen_record"]["sigma_v_cube_Pa"] / 1e3, out,
+                      resume=resume, figures=figures, quiet=quiet)
+
+
+def run_campaign(ccfg, out_root, branches="all", rate_per_s=None, target_kPa=None, worker=0, workers=1,
+                 resume="auto", figures=True, quiet=False):
+    t0 = time.perf_counter()
+    stage = cyclic.run_cyclic(ccfg, out_root, resume=resume, figures=figures, quiet=quiet)
+    keys = select(stage, branches, worker, workers)
+    done = []
+    for k in keys:
+        done.append(run_one(ccfg, stage, k, out_root, rate_per_s, target_kPa, resume, figures, quiet))
+    summ = write_summary(ccfg, out_root, stage, extra_wall_s=time.perf_counter() - t0, quiet=quiet)
+    return stage, done, summ
+
+
+def read_timeseries(path):
+    """The rows of a runner time series (its '#' header and the names line skipped)."""
+    lines = [ln for ln in Path(path).read_text().splitlines() if ln and not ln.startswith("#")]
+    return np.asarray([[float(v) for v in ln.split(",")] for ln in lines[1:]], dtype=float).reshape(len(lines) - 1, -1)
+
+
+def read_branches(root):
+    out = []
+    for p in sorted(Path(root).glob("branch_*/summary.json")):
+        out.append(json.loads(p.read_text()))
+    return out
+
+
+def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False):
+    """The campaign summary, when every main-rate branch of the stage has its summary; else None."""
+    root = cyclic.stage_dir(out_root, ccfg)
+    with FileLock(lock_path(root / "summary.json", "campaign3_summary")):
+        stage = stage or json.loads((root / "cycles.json").read_text())
+        pts = branch_points(stage)
+        branches = read_branches(root)
+        rate = C3.MODE[ccfg["mode"]]["rate_per_s"]
+        have = {b["k"] for b in branches if abs(b["rate_per_s"] / rate - 1) < 1e-9}
+        missing = [k for k in pts if k not in have]
+        if missing:
+            if not quiet:
+                print(f"[campaign3 {ccfg['label']}] summary waits for branches {missing}", flush=True)
+            return None
+        wall = stage["wall_time_s"] + sum(b["wall_time_s"] for b in branches)
+        summ = outputs.campaign_summary(ccfg, stage, branches, wall)
+        summ["wall_time_definition"] = "cyclic stage + every branch, summed (the batch's elapsed time is less)"
+        write_json(root / "summary.json", summ)
+        series = []
+        for b in summ["branches"]:
+            lab = "branch_liq" if b["k"] == "liq" else f"branch_k{b['k']:02d}"
+            R = read_timeseries(root / lab / "timeseries.csv")
+            series.append((b["k"], R))
+        try:
+            outputs.campaign_figure(root, summ, series)
+        except Exception as exc:   # a figure must not lose the summary
+            print(f"[campaign3] campaign figure failed: {exc}", flush=True)
+        from studies.campaign3 import report
+        report.write_campaign_readme(root, summ)
+        if not quiet:
+            print(f"[campaign3 {ccfg['label']}] campaign summary written: {root / 'summary.json'}", flush=True)
+        return summ
