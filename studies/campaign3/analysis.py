@@ -7,12 +7,12 @@ the stress the specimen holds from output i on (a granular gas's collision spike
 not hold, drop out). Stresses in kPa, compression-positive; strain eps_v > 0 in compression.
 
 Split rule (stated, not tuned): E_s is measured in bins of log10 sigma'_v a tenth of a decade
-wide. The power law is fitted on the bins of the upper half (in log) of the branch's stress
-range, then extended down one bin at a time while the bin's E_s stays within a factor of
-FIT_FACTOR of the fit (refitted at each step). The lowest stress so reached is where the
-solidified part begins (solidified_entry_kPa); below it, e fell while the stress the specimen
-holds did not follow the solid's law: the liquefied part. A branch whose whole range follows the
-law has no liquefied part."""
+wide. A reference power law is fitted on the top decade below sigma'_v0 (where every branch ends
+as a solid), and followed down one bin at a time while each bin's E_s stays within a factor of
+FIT_FACTOR of it; two bins in a row outside end it (one noisy bin does not). The lowest stress so
+reached is where the solidified part begins (solidified_entry_kPa); below it, e fell while the
+stress the specimen held did not follow the solid's law: the liquefied part. m is the fit over
+every bin reached. A branch whose whole range follows the law has no liquefied part."""
 from __future__ import annotations
 
 import math
@@ -22,6 +22,7 @@ import numpy as np
 BIN_DECADES = 0.1
 FIT_FACTOR = 2.0
 MIN_BINS = 5                      # half a decade of stress, at least, for a fit
+TOP_DECADES = 1.0                 # the reference law's range: the top decade below sigma'_v0
 
 
 def envelope(sigma):
@@ -76,19 +77,22 @@ def split(eps, e, sigma, sigma_start):
     if len(bins) < MIN_BINS:
         res["solidified_entry_kPa"] = float(max(env[0], 1e-12))
         return res
-    lo, hi = math.log10(max(bins[0][0], 1e-12)), math.log10(bins[-1][0])
-    mid = 0.5 * (lo + hi)
-    use = [b for b in bins if math.log10(b[0]) >= mid]
+    top = bins[-1][0] * 10 ** (0.5 * BIN_DECADES)       # the upper edge of the top bin
+    use = [b for b in bins if b[0] >= top / 10 ** TOP_DECADES]
     if len(use) < MIN_BINS:
-        use = bins[-MIN_BINS:]
+        res["solidified_entry_kPa"] = float(max(env[0], 1e-12))
+        return res
+    m0, c0 = _fit(use)
+    misses = 0
+    for b in [b for b in bins if b[0] < use[0][0]][::-1]:
+        pred = 10 ** (c0 + m0 * math.log10(b[0]))
+        if pred / FIT_FACTOR <= b[1] <= pred * FIT_FACTOR:
+            use, misses = [b] + [u for u in use if u[0] > b[0]], 0
+        else:
+            misses += 1
+            if misses == 2:
+                break
     m, c = _fit(use)
-    below = [b for b in bins if b[0] < use[0][0]][::-1]
-    for b in below:
-        pred = 10 ** (c + m * math.log10(b[0]))
-        if not (pred / FIT_FACTOR <= b[1] <= pred * FIT_FACTOR):
-            break
-        use = [b] + use
-        m, c = _fit(use)
     entry = use[0][0] / 10 ** (0.5 * BIN_DECADES)       # the lower edge of the lowest fitted bin
     if entry <= max(env[0], float(sigma_start)) * 10 ** BIN_DECADES:
         entry_i = 0                                   # the law holds from the start: no liquefied part

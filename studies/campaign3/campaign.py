@@ -88,10 +88,10 @@ def read_timeseries(path):
 
 
 def read_branches(root):
-    out = []
-    for p in sorted(Path(root).glob("branch_*/summary.json")):
-        out.append(json.loads(p.read_text()))
-    return out
+    """The finished branches' summaries, their split keys rederived from the time series."""
+    from studies.campaign3.reconsolidation import refresh
+    return [refresh(p.parent, read_timeseries(p.parent / "timeseries.csv"))
+            for p in sorted(Path(root).glob("branch_*/summary.json"))]
 
 
 def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False):

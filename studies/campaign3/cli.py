@@ -55,13 +55,15 @@ def build_parser():
 def _yade_table_argv():
     from yade import utils
     utils.readParamsFromTable(noTableOk=True, specimen="mono", mode="quick", rate=0.0, branches="all", worker=0,
-                              workers=1, out="", threads=1, seed=0)
+                              workers=1, out="", threads=1, seed=0, prep_mu=-1.0)
     from yade.params import table
     if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
         return None
     argv = ["--specimen", table.specimen, "--" + table.mode, "--branches", str(table.branches), "--worker",
             str(int(table.worker)), "--workers", str(int(table.workers)), "--threads", str(int(table.threads)),
             "--seed", str(int(table.seed))]
+    if float(table.prep_mu) >= 0:
+        argv += ["--prep-mu", repr(float(table.prep_mu))]
     if float(table.rate):
         argv += ["--rate", repr(float(table.rate))]
     if table.out:

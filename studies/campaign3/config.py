@@ -12,10 +12,10 @@ Readings of what the thesis leaves open (stated in every output):
   as campaign 2): reported beside the thesis's 151.3 / 170.2 kPa, never imposed.
 
 Quick mode (the default): campaign 2's quick size (2000 spheres in a 16 mm section; the
-polydisperse one 2659 particles, the same solid volume), prepared at E = 1e8 Pa and then
-stiffened to the thesis's E = 1e9 Pa (studies.campaign3.specimen): the cyclic degradation at
-0.1 % is set by the stiffness (results/campaign3/README.md), so the shear runs at the thesis's
-E. The cyclic stage runs at 50 Hz, not 5 Hz (I < 1e-3 down to p' = 1 kPa; campaign 2's quick
+polydisperse one 2659 particles, the same solid volume), poured at E = 1e8 Pa and
+K0-consolidated at the thesis's E = 1e9 Pa (studies.campaign3.specimen): at 0.1 % the cyclic
+degradation depends on the stiffness (results/campaign3/README.md), so the shear runs at the
+thesis's E. The cyclic stage runs at 50 Hz, not 5 Hz (I < 1e-3 down to p' = 1 kPa; campaign 2's quick
 679 Hz liquefied by inertia); reconsolidation at 5e-2 1/s, 100 x the thesis's.
 Reference: 10,000 spheres in a 30 mm section, E = 1e9 Pa throughout, 5 Hz, 5e-4 1/s.
 """
@@ -50,7 +50,7 @@ MODE = dict(quick=dict(n_mono=2000, width_m=16e-3, prep_young_Pa=1e8, young_Pa=1
 RATE_STUDY_PER_S = (5e-1, 5e-2, 5e-3)   # quick mode's rate study, a decade apart
 OUTPUTS_PER_CYCLE = 40
 STRAIN_PER_OUTPUT = 2e-6              # reconsolidation: one output per 2e-6 of vertical strain
-MAX_STRAIN = 0.05                     # a branch stops, unfinished, after 5 % vertical strain
+MAX_STRAIN = 0.15                     # a branch stops, unfinished, after 15 % vertical strain
 
 
 def _number(name, value, lo, hi, lo_open=False, unit=""):
@@ -96,8 +96,7 @@ def campaign_config(specimen="mono", mode="quick", seed=0, threads=1, frequency_
     if abs(f / THESIS_FREQUENCY_HZ - 1) > 1e-12:
         notes.append(f"cyclic shear at {f:g} Hz, not the thesis's {THESIS_FREQUENCY_HZ:g} Hz")
     if m["prep_young_Pa"] != E:
-        notes.append(f"specimen prepared at E = {m['prep_young_Pa']:.3g} Pa, then stiffened to E = {E:.3g} Pa and the "
-                     "K0 servo reconverged")
+        notes.append(f"specimen poured at E = {m['prep_young_Pa']:.3g} Pa and K0-consolidated at E = {E:.3g} Pa")
     if abs(E / C.young_Pa - 1) > 1e-12:
         notes.append(f"E = {E:.3g} Pa, not the thesis's {C.young_Pa:.3g} Pa")
     if prep_mu is not None:

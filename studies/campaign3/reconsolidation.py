@@ -128,15 +128,12 @@ def summarize(b, result):
     bp, st = b.bp, b.st
     sig_start = float(bp["sigma_v_kPa"])
     e0, e_end = float(R[0, COL["e"]]), float(R[-1, COL["e"]])
-    sp = analysis.split(R[:, COL["eps_v"]], R[:, COL["e"]], R[:, COL["sv_kPa"]], max(sig_start, 0.0))
     return dict(
         k=bp["cycle"], label=b.bcfg["label"], rate_per_s=b.bcfg["rate_per_s"], target_kPa=b.target_kPa,
         sigma_v0_kPa=b.sigma_v0_kPa, sigma_v_start_kPa=sig_start, e0=e0, e_final=e_end,
         delta_e=e0 - e_end, log10_sigma_ratio=math.log10(b.sigma_v0_kPa / sig_start) if sig_start > 0 else None,
         C_r=analysis.recompression_index(e0, e_end, b.sigma_v0_kPa, sig_start),
-        delta_e_liquefied=sp["delta_e_liquefied"], delta_e_solidified=sp["delta_e_solidified"],
-        solidified_entry_kPa=sp["solidified_entry_kPa"], m_exponent=sp["m_exponent"], fit_log10_A=sp["fit_log10_A"],
-        m_fitted_bins=sp["fitted_bins"], E_s_bins_kPa=sp["bins"], split_rule=sp["rule"],
+        **split_keys(R, sig_start),
         K0_after=float(R[-1, COL["K0"]]), K0_start=float(R[0, COL["K0"]]),
         Zm_start=float(R[0, COL["Zm"]]), Zm_end=float(R[-1, COL["Zm"]]), Z_start=float(R[0, COL["Z"]]),
         Z_end=float(R[-1, COL["Z"]]), unstable_start=float(R[0, COL["unstable_frac"]]),
@@ -146,6 +143,25 @@ def summarize(b, result):
         outputs=result.outputs, steps=int(R[-1, COL["step"]]), wall_time_s=result.wall_time_s,
         I_at_1kPa=_I_at(R, 1.0), I_at_0p1kPa=_I_at(R, 0.1), notes=b.ccfg["notes"] + b.bcfg["notes"],
         conventions="compression-positive stresses in kPa; eps_v > 0 in compression; e between the walls")
+
+
+def split_keys(R, sigma_start_kPa):
+    """The summary keys that come from analysis.split of a branch's time series."""
+    sp = analysis.split(R[:, COL["eps_v"]], R[:, COL["e"]], R[:, COL["sv_kPa"]], max(sigma_start_kPa, 0.0))
+    return dict(delta_e_liquefied=sp["delta_e_liquefied"], delta_e_solidified=sp["delta_e_solidified"],
+                solidified_entry_kPa=sp["solidified_entry_kPa"], m_exponent=sp["m_exponent"],
+                fit_log10_A=sp["fit_log10_A"], m_fitted_bins=sp["fitted_bins"], E_s_bins_kPa=sp["bins"],
+                split_rule=sp["rule"])
+
+
+def refresh(branch_dir, rows):
+    """Rederives a finished branch's split keys from its time series (the rule may be newer than
+    the run); returns the summary."""
+    p = Path(branch_dir) / "summary.json"
+    summ = json.loads(p.read_text())
+    summ.update(split_keys(np.asarray(rows, dtype=float), summ["sigma_v_start_kPa"]))
+    write_json(p, summ)
+    return summ
 
 
 def _I_at(R, s_kPa):

@@ -128,7 +128,7 @@ def write_campaign_readme(root, summ):
               f"Fitted E_s ~ sigma'_v^m: m = {_s(summ['m_exponent'], '{:.3f}')} (branch {summ['m_from_branch']}), "
               f"solidified from {_s(summ['solidified_entry_kPa'])} kPa (thesis m = 0.2 from 0.42 kPa).", "",
               "## Branches", "", "| k | s'v start | Delta e | liquefied | solidified | entry (kPa) | m | K0 after | "
-              "Zm start | Zm end | D_c start | D_c end | eps_v | wall (s) |", "|---|" * 14]
+              "Zm start | Zm end | D_c start | D_c end | eps_v | wall (s) |", "|" + "---|" * 14]
     for b in summ["branches"]:
         lines.append(f"| {b['k']} | {b['sigma_v_start_kPa']:.4g} | {b['delta_e']:.5f} | {b['delta_e_liquefied']:.5f} | "
                      f"{b['delta_e_solidified']:.5f} | {_s(b['solidified_entry_kPa'])} | {_s(b['m_exponent'], '{:.3f}')} |"
@@ -136,7 +136,7 @@ def write_campaign_readme(root, summ):
                      f"{b['D_c_end']:.4f} | {b['eps_v_final']:.2e} | {b['wall_time_s']:.0f} |")
     if len({b["rate_per_s"] for b in summ["rate_study"]}) >= 2:
         lines += ["", "## Rate study", "", "| k | rate (1/s) | Delta e | liquefied | solidified | C_r | entry (kPa) | "
-                  "m | K0 after | wall (s) |", "|---|" * 10]
+                  "m | K0 after | wall (s) |", "|" + "---|" * 10]
         for b in summ["rate_study"]:
             lines.append(f"| {b['k']} | {b['rate_per_s']:g} | {b['delta_e']:.5f} | {b['delta_e_liquefied']:.5f} | "
                          f"{b['delta_e_solidified']:.5f} | {_s(b['C_r'])} | {_s(b['solidified_entry_kPa'])} | "
