@@ -94,8 +94,9 @@ def read_branches(root):
             for p in sorted(Path(root).glob("branch_*/summary.json"))]
 
 
-def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False):
-    """The campaign summary, when every main-rate branch of the stage has its summary; else None."""
+def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False, partial=False):
+    """The campaign summary, when every main-rate branch of the stage has its summary; else None.
+    partial (the --summary command): written anyway, with the branches still missing listed."""
     root = cyclic.stage_dir(out_root, ccfg)
     with FileLock(lock_path(root / "summary.json", "campaign3_summary")):
         stage = stage or json.loads((root / "cycles.json").read_text())
@@ -104,13 +105,14 @@ def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False):
         rate = C3.MODE[ccfg["mode"]]["rate_per_s"]
         have = {b["k"] for b in branches if abs(b["rate_per_s"] / rate - 1) < 1e-9}
         missing = [k for k in pts if k not in have]
-        if missing:
+        if missing and not partial:
             if not quiet:
                 print(f"[campaign3 {ccfg['label']}] summary waits for branches {missing}", flush=True)
             return None
         wall = stage["wall_time_s"] + sum(b["wall_time_s"] for b in branches)
         summ = outputs.campaign_summary(ccfg, stage, branches, wall)
         summ["wall_time_definition"] = "cyclic stage + every branch, summed (the batch's elapsed time is less)"
+        summ["missing_branches"] = [str(k) for k in missing]
         write_json(root / "summary.json", summ)
         series = []
         for b in summ["branches"]:

@@ -83,7 +83,7 @@ def main(argv=None):
     out = Path(a.out) if a.out else ROOT / "results" / "campaign3" / a.mode
     from studies.campaign3 import campaign
     if a.summary:
-        result = campaign.write_summary(ccfg, out, quiet=a.quiet)
+        result = campaign.write_summary(ccfg, out, quiet=a.quiet, partial=True)
     else:
         stage, done, result = campaign.run_campaign(ccfg, out, branches=a.branches, rate_per_s=a.rate,
                                                     target_kPa=a.target, worker=a.worker, workers=a.workers,

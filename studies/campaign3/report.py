@@ -116,6 +116,9 @@ def write_campaign_readme(root, summ):
         lines += ["", "| size class | n | share | Z | unstable share |", "|---|---|---|---|---|"]
         lines += [f"| {c['size_class']} | {c['n']} | {c['share']:.3f} | {c['Z']:.3f} | {c['unstable_share']:.3f} |"
                   for c in summ["Z_by_class_before_shear"]]
+    if summ.get("missing_branches"):
+        lines += ["", f"**Incomplete:** the branches {', '.join(summ['missing_branches'])} have not run to their end at "
+                  "the main rate (a checkpoint may be left in their folder: rerun with --branches to resume)."]
     lines += ["", "## Cyclic stage", "",
               f"- gamma = 0.1 %, {summ['config']['frequency_hz']:g} Hz: " +
               (f"liquefied (sigma'_v < 1e-3 kPa) in cycle {L}" if L else
