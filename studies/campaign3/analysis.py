@@ -12,7 +12,7 @@ as a solid), and followed down one bin at a time while each bin's E_s stays with
 FIT_FACTOR of it; two bins in a row outside end it (one noisy bin does not). The lowest stress so
 reached is where the solidified part begins (solidified_entry_kPa); below it, e fell while the
 stress the specimen held did not follow the solid's law: the liquefied part. m is the fit over
-every bin reached. A branch whose whole range follows the law has no liquefied part."""
+every bin reached, where they span a decade at least. A branch whose whole range follows the law has no liquefied part."""
 from __future__ import annotations
 
 import math
@@ -23,6 +23,7 @@ BIN_DECADES = 0.1
 FIT_FACTOR = 2.0
 MIN_BINS = 5                      # half a decade of stress, at least, for a fit
 TOP_DECADES = 1.0                 # the reference law's range: the top decade below sigma'_v0
+M_MIN_DECADES = 1.0               # m is reported where the law was followed over a decade at least
 
 
 def envelope(sigma):
@@ -93,6 +94,8 @@ def split(eps, e, sigma, sigma_start):
             if misses == 2:
                 break
     m, c = _fit(use)
+    if math.log10(use[-1][0] / use[0][0]) < M_MIN_DECADES - 1e-9:   # too short a range for an exponent
+        m = None
     entry = use[0][0] / 10 ** (0.5 * BIN_DECADES)       # the lower edge of the lowest fitted bin
     if entry <= max(env[0], float(sigma_start)) * 10 ** BIN_DECADES:
         entry_i = 0                                   # the law holds from the start: no liquefied part

@@ -90,8 +90,11 @@ def read_timeseries(path):
 def read_branches(root):
     """The finished branches' summaries, their split keys rederived from the time series."""
     from studies.campaign3.reconsolidation import refresh
-    return [refresh(p.parent, read_timeseries(p.parent / "timeseries.csv"))
-            for p in sorted(Path(root).glob("branch_*/summary.json"))]
+    out = []
+    for p in sorted(Path(root).glob("branch_*/summary.json")):
+        ts = p.parent / "timeseries.csv"       # not kept in git for the long liquefied branches
+        out.append(refresh(p.parent, read_timeseries(ts)) if ts.is_file() else json.loads(p.read_text()))
+    return out
 
 
 def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False, partial=False):
@@ -117,8 +120,8 @@ def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False, par
         series = []
         for b in summ["branches"]:
             lab = "branch_liq" if b["k"] == "liq" else f"branch_k{b['k']:02d}"
-            R = read_timeseries(root / lab / "timeseries.csv")
-            series.append((b["k"], R))
+            if (root / lab / "timeseries.csv").is_file():
+                series.append((b["k"], read_timeseries(root / lab / "timeseries.csv")))
         try:
             outputs.campaign_figure(root, summ, series)
         except Exception as exc:   # a figure must not lose the summary

@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 
 from studies import parameters
+from studies.campaign2.config import _number   # the same one-line range check as campaign 2's
 
 C = parameters.campaign(3)
 AMPLITUDE = 1e-3                      # gamma = 0.1 %
@@ -51,17 +51,6 @@ RATE_STUDY_PER_S = (5e-1, 5e-2, 5e-3)   # quick mode's rate study, a decade apar
 OUTPUTS_PER_CYCLE = 40
 STRAIN_PER_OUTPUT = 2e-6              # reconsolidation: one output per 2e-6 of vertical strain
 MAX_STRAIN = 0.15                     # a branch stops, unfinished, after 15 % vertical strain
-
-
-def _number(name, value, lo, hi, lo_open=False, unit=""):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a number, found {value!r}") from None
-    if not (math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi):
-        rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}]"
-        raise ValueError(f"{name}: must be in {rng}{' ' + unit if unit else ''}, found {value!r}")
-    return v
 
 
 def n_poly(n_mono):

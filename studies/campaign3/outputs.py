@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -118,6 +117,28 @@ def cr_table(summ):
     return "\n".join(out)
 
 
+def at_thesis_stress(summ):
+    """Markdown: this run's Delta e and C_r interpolated (in log sigma'_v) at the thesis's stresses
+    at the start of reconsolidation, the comparison at the same residual stress rather than the
+    same cycle count."""
+    b = sorted((x for x in summ["branches"] if x["C_r"] is not None and x["sigma_v_start_kPa"] > 0),
+               key=lambda x: x["sigma_v_start_kPa"])
+    if len(b) < 2:
+        return ""
+    ls = np.log10([x["sigma_v_start_kPa"] for x in b])
+    s0 = summ["thesis"]["sigma_v0_kPa"]
+    out = ["| thesis k | s'v start (kPa) | e0 - e thesis | this run | C_r thesis | this run |", "|---|---|---|---|---|---|"]
+    for k, de, lr, cr in summ["thesis"]["table"]:
+        s = s0 / 10 ** lr
+        if not ls[0] <= math.log10(s) <= ls[-1]:
+            out.append(f"| {k} | {s:.1f} | {de:.5f} | outside this run's range | {cr:.4f} | – |")
+            continue
+        de_r = float(np.interp(math.log10(s), ls, [x["delta_e"] for x in b]))
+        cr_r = float(np.interp(math.log10(s), ls, [x["C_r"] for x in b]))
+        out.append(f"| {k} | {s:.1f} | {de:.5f} | {de_r:.5f} | {cr:.4f} | {cr_r:.4f} |")
+    return "\n".join(out)
+
+
 def campaign_figure(out, summ, series):
     """e - log sigma'_v of every branch (main rate), and C_r against the residual stress."""
     plt = _plt()
@@ -127,7 +148,8 @@ def campaign_figure(out, summ, series):
         ax[0].semilogx(s, R[0, COL["e"]] - R[:, COL["e"]], lw=1, label=f"k = {k}")
         ax[1].semilogx(s, R[:, COL["Zm"]], lw=1)
     ax[0].set(xlabel="sigma'_v (kPa)", ylabel="e0 - e", title=f"{summ['specimen']}: reconsolidation branches")
-    ax[0].legend(fontsize=7)
+    if series:
+        ax[0].legend(fontsize=7)
     ax[1].set(xlabel="sigma'_v (kPa)", ylabel="Zm")
     b = [x for x in summ["branches"] if x["C_r"] is not None]
     if b:

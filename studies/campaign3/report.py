@@ -5,7 +5,7 @@ not testable here by a stated criterion."""
 from __future__ import annotations
 
 from studies.campaign3 import config as C3
-from studies.campaign3.outputs import _s, cr_table
+from studies.campaign3.outputs import _s, at_thesis_stress, cr_table
 from engine_ext import atomic_io
 
 
@@ -128,6 +128,8 @@ def write_campaign_readme(root, summ):
               f"{summ['wall_time_branches_s']:.0f} s (summed)", "",
               "## Recompression index beside table " + ("6.1" if summ["specimen"] == "mono" else "6.2"), "",
               cr_table(summ), "",
+              "At the thesis's stresses at the start of reconsolidation (this run interpolated in log sigma'_v "
+              "between its branches; the thesis's sigma'_v0 sets those stresses):", "", at_thesis_stress(summ), "",
               f"Fitted E_s ~ sigma'_v^m: m = {_s(summ['m_exponent'], '{:.3f}')} (branch {summ['m_from_branch']}), "
               f"solidified from {_s(summ['solidified_entry_kPa'])} kPa (thesis m = 0.2 from 0.42 kPa).", "",
               "## Branches", "", "| k | s'v start | Delta e | liquefied | solidified | entry (kPa) | m | K0 after | "
