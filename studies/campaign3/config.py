@@ -47,7 +47,6 @@ MODE = dict(quick=dict(n_mono=2000, width_m=16e-3, prep_young_Pa=1e8, young_Pa=1
                        rate_per_s=5e-2, max_cycles=20),
             reference=dict(n_mono=10000, width_m=30e-3, prep_young_Pa=1e9, young_Pa=1e9,
                            frequency_hz=THESIS_FREQUENCY_HZ, rate_per_s=THESIS_RATE_PER_S, max_cycles=30))
-RATE_STUDY_PER_S = (5e-1, 5e-2, 5e-3)   # quick mode's rate study, a decade apart
 OUTPUTS_PER_CYCLE = 40
 STRAIN_PER_OUTPUT = 2e-6              # reconsolidation: one output per 2e-6 of vertical strain
 MAX_STRAIN = 0.15                     # a branch stops, unfinished, after 15 % vertical strain

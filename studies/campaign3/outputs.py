@@ -10,6 +10,7 @@ import numpy as np
 
 from engine_ext import atomic_io
 from studies.campaign3 import config as C3
+from studies.campaign3.analysis import envelope
 from studies.campaign3.reconsolidation import COL
 
 
@@ -43,14 +44,16 @@ def write_branch(out, b, summ, rows, figures=True):
 def branch_figure(out, title, R, summ):
     plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
-    s = np.maximum(R[:, COL["sv_kPa"]], 1e-4)
-    ax[0].semilogx(s, R[:, COL["e"]], lw=1)
+    raw = np.maximum(R[:, COL["sv_kPa"]], 1e-4)
+    s = np.maximum(envelope(R[:, COL["sv_kPa"]]), 1e-4)     # the stress the specimen holds from then on
+    ax[0].semilogx(raw, R[:, COL["e"]], lw=0.5, c="0.75", label="sigma'_v as measured")
+    ax[0].semilogx(s, R[:, COL["e"]], lw=1.2, c="C0", label="its monotone envelope")
     if summ["solidified_entry_kPa"]:
         ax[0].axvline(summ["solidified_entry_kPa"], ls="--", c="k", lw=0.8, label="solidified from")
-        ax[0].legend(fontsize=8)
+    ax[0].legend(fontsize=7)
     ax[0].set(xlabel="sigma'_v (kPa, region)", ylabel="e (between the walls)")
     ax[1].semilogx(s, R[:, COL["Zm"]], label="Zm")
-    ax[1].set(xlabel="sigma'_v (kPa)", ylabel="Zm")
+    ax[1].set(xlabel="sigma'_v envelope (kPa)", ylabel="Zm")
     t = ax[1].twinx()
     t.semilogx(s, R[:, COL["unstable_frac"]], c="C3", label="(N0+N1)/N")
     t.set_ylabel("(N0 + N1) / N", color="C3")
@@ -144,10 +147,11 @@ def campaign_figure(out, summ, series):
     plt = _plt()
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
     for k, R in series:
-        s = np.maximum(R[:, COL["sv_kPa"]], 1e-4)
+        s = np.maximum(envelope(R[:, COL["sv_kPa"]]), 1e-4)
         ax[0].semilogx(s, R[0, COL["e"]] - R[:, COL["e"]], lw=1, label=f"k = {k}")
         ax[1].semilogx(s, R[:, COL["Zm"]], lw=1)
-    ax[0].set(xlabel="sigma'_v (kPa)", ylabel="e0 - e", title=f"{summ['specimen']}: reconsolidation branches")
+    ax[0].set(xlabel="sigma'_v, monotone envelope (kPa)", ylabel="e0 - e",
+              title=f"{summ['label']}: reconsolidation branches")
     if series:
         ax[0].legend(fontsize=7)
     ax[1].set(xlabel="sigma'_v (kPa)", ylabel="Zm")

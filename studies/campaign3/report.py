@@ -27,10 +27,11 @@ def findings(summ):
     rows.append((f"sigma'_v0 = {th['sigma_v0_kPa']} kPa",
                  _mark(abs(summ["sigma_v0_kPa"] / th["sigma_v0_kPa"] - 1) <= 0.1, f"{summ['sigma_v0_kPa']:.1f} kPa",
                        "within 10 %")))
-    d = sorted(br, key=lambda b: b["sigma_v_start_kPa"])
+    d = sorted(summ["branches"], key=lambda b: b["sigma_v_start_kPa"])
     mono = all(d[i]["delta_e"] >= d[i + 1]["delta_e"] for i in range(len(d) - 1)) if len(d) >= 2 else None
     rows.append(("The lower the residual sigma'_v, the larger Delta e",
-                 _mark(mono, ", ".join(f"{b['sigma_v_start_kPa']:.3g} kPa: {b['delta_e']:.2e}" for b in d[:6]),
+                 _mark(mono, ", ".join(f"{b['sigma_v_start_kPa']:.3g} kPa: {b['delta_e']:.2e}" for b in d[:6])
+                       or "fewer than two branches before liquefaction",
                        "Delta e non-increasing with the start stress over the branches")))
     if liq:
         lq, so = liq["delta_e_liquefied"], liq["delta_e_solidified"]
@@ -95,9 +96,16 @@ def findings(summ):
                            "Z non-decreasing with size; smallest class below the overall")))
     rs = summ["rate_study"]
     if len({b["rate_per_s"] for b in rs}) >= 2:
+        def spread(k):
+            v = [b["delta_e"] for b in rs if b["k"] == k]
+            return max(v) / min(v) - 1 if len(v) >= 2 and min(v) > 0 else None
+        pre = [x for x in (spread(k) for k in {b["k"] for b in rs if b["k"] != "liq"}) if x is not None]
+        post = spread("liq")
+        ok = None if not pre and post is None else (all(x <= 0.2 for x in pre) and (post is None or post > 0.2))
         rows.append(("Reconsolidation rate: none significant before liquefaction; after it only below 0.1 kPa",
-                     _mark(None, "; ".join(f"k={b['k']} {b['rate_per_s']:g}/s: De {b['delta_e']:.2e}" for b in rs[:8]),
-                           "see the rate table")))
+                     _mark(ok, "; ".join(f"k={b['k']} {b['rate_per_s']:g}/s: De {b['delta_e']:.2e}" for b in rs[:8]),
+                           "Delta e within 20 % across rates before liquefaction, not after (the rate acts in the "
+                           "liquefied part, below about 1 kPa)")))
     return rows
 
 
