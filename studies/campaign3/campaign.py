@@ -5,7 +5,6 @@ worker that takes every J-th branch, so the branches of both specimens run in pa
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import numpy as np
@@ -71,13 +70,12 @@ def run_one(ccfg, stage, k, out_root, rate_per_s=None, target_kPa=None, resume="
 
 def run_campaign(ccfg, out_root, branches="all", rate_per_s=None, target_kPa=None, worker=0, workers=1,
                  resume="auto", figures=True, quiet=False):
-    t0 = time.perf_counter()
     stage = cyclic.run_cyclic(ccfg, out_root, resume=resume, figures=figures, quiet=quiet)
     keys = select(stage, branches, worker, workers)
     done = []
     for k in keys:
         done.append(run_one(ccfg, stage, k, out_root, rate_per_s, target_kPa, resume, figures, quiet))
-    summ = write_summary(ccfg, out_root, stage, extra_wall_s=time.perf_counter() - t0, quiet=quiet)
+    summ = write_summary(ccfg, out_root, stage, quiet=quiet)
     return stage, done, summ
 
 
@@ -97,7 +95,7 @@ def read_branches(root):
     return out
 
 
-def write_summary(ccfg, out_root, stage=None, extra_wall_s=0.0, quiet=False, partial=False):
+def write_summary(ccfg, out_root, stage=None, quiet=False, partial=False):
     """The campaign summary, when every main-rate branch of the stage has its summary; else None.
     partial (the --summary command): written anyway, with the branches still missing listed."""
     root = cyclic.stage_dir(out_root, ccfg)
