@@ -52,7 +52,7 @@ LARGE_AMPLITUDE = 0.5                 # amplitudes >= this count as 'large' (few
 OUTPUTS = dict(monotonic_per_percent=2, cyclic_per_cycle=40)
 
 
-def _number(name, value, lo, hi, lo_open=False, unit=""):
+def number(name, value, lo, hi, lo_open=False, unit=""):
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -93,7 +93,7 @@ def run_config(programme="monotonic", amplitude=None, frequency_hz=None, rate_pe
     if programme == "monotonic":
         if amplitude is not None or frequency_hz is not None:
             raise ValueError("amplitude / frequency_hz: a monotonic run takes neither (use --rate)")
-        amp = MONOTONIC_STRAIN if gamma_max is None else _number("gamma_max", gamma_max, 0.0, MAX_AMPLITUDE,
+        amp = MONOTONIC_STRAIN if gamma_max is None else number("gamma_max", gamma_max, 0.0, MAX_AMPLITUDE,
                                                                   lo_open=True, unit="(1 = 100 % strain)")
         freq = None
         if rate_per_s is None:
@@ -102,14 +102,14 @@ def run_config(programme="monotonic", amplitude=None, frequency_hz=None, rate_pe
                 notes.append(f"quick mode: shear rate {rate_per_s:.4g} 1/s = {QUICK_RATE_FRACTION:g} x the inertial "
                              f"limit, not the thesis's {THESIS_MONOTONIC_RATE_PER_S:g} 1/s (the thesis found the "
                              f"monotonic result rate-independent)")
-        rate_per_s = _number("rate", rate_per_s, 0.0, 1e4, lo_open=True, unit="1/s")
+        rate_per_s = number("rate", rate_per_s, 0.0, 1e4, lo_open=True, unit="1/s")
         n_cycles = None
     else:
         if rate_per_s is not None or gamma_max is not None:
             raise ValueError("rate / gamma_max: a cyclic run takes --amplitude and --frequency")
         if amplitude is None:
             raise ValueError("amplitude: a cyclic run needs one, in (0, 2] (1 = 100 % strain)")
-        amp = _number("amplitude", amplitude, 0.0, MAX_AMPLITUDE, lo_open=True, unit="(1 = 100 % strain)")
+        amp = number("amplitude", amplitude, 0.0, MAX_AMPLITUDE, lo_open=True, unit="(1 = 100 % strain)")
         if frequency_hz is None:
             freq = THESIS_FREQUENCY_HZ
             fast = QUICK_RATE_FRACTION * limit / (2 * math.pi * amp)
@@ -118,10 +118,10 @@ def run_config(programme="monotonic", amplitude=None, frequency_hz=None, rate_pe
                              f"not the thesis's {THESIS_FREQUENCY_HZ:g} Hz")
                 freq = fast
         else:
-            freq = _number("frequency", frequency_hz, 0.0, 1e4, lo_open=True, unit="Hz")
+            freq = number("frequency", frequency_hz, 0.0, 1e4, lo_open=True, unit="Hz")
         kind = "large" if amp >= LARGE_AMPLITUDE - 1e-12 else "small"
         n_cycles = float(cycles if cycles is not None else CYCLES[mode][kind])
-        n_cycles = _number("cycles", n_cycles, 0.0, 1e4, lo_open=True)
+        n_cycles = number("cycles", n_cycles, 0.0, 1e4, lo_open=True)
     peak = peak_rate_per_s(programme, amp, freq, rate_per_s)
     I0 = inertial.inertial_number(peak, C.diameter_m, C.density_kg_m3, P0_PA)
     if peak > limit * (1 + 1e-12):
@@ -136,7 +136,7 @@ def run_config(programme="monotonic", amplitude=None, frequency_hz=None, rate_pe
     if not 200 <= n <= 2_000_000:
         raise ValueError(f"n: must be an integer in [200, 2000000] particles, found {n!r}")
     width = sz["width_m"] * (n / sz["n_particles"]) ** (1 / 3)   # same aspect ratio at another n
-    young = _number("young", young_Pa if young_Pa is not None else sz["young_Pa"], 1e6, 1e11, unit="Pa")
+    young = number("young", young_Pa if young_Pa is not None else sz["young_Pa"], 1e6, 1e11, unit="Pa")
     if abs(young / C.young_Pa - 1) > 1e-12:
         notes.append(f"E = {young:.3g} Pa (walls {young * C.wall_young_Pa / C.young_Pa:.3g} Pa), not the thesis's "
                      f"{C.young_Pa:.3g} Pa: the Eq. 3.23 step is {math.sqrt(C.young_Pa / young):.3g} x longer")
@@ -144,11 +144,11 @@ def run_config(programme="monotonic", amplitude=None, frequency_hz=None, rate_pe
         notes.append(f"{n} particles in a {width * 1e3:.3g} mm section (reference: "
                      f"{SIZES['reference']['n_particles']} in {SIZES['reference']['width_m'] * 1e3:g} mm)")
     if prep_mu is not None:
-        prep_mu = _number("prep_mu", prep_mu, 0.0, 2.0)
+        prep_mu = number("prep_mu", prep_mu, 0.0, 2.0)
         notes.append(f"specimen prepared with sliding friction {prep_mu:g} during the pour and K0 (thesis: the "
                      f"study's {C.mu:g}), restored to {C.mu:g} before shear")
     if max_wall_s is not None:
-        max_wall_s = _number("max_wall_s", max_wall_s, 0.0, 1e7, lo_open=True, unit="s")
+        max_wall_s = number("max_wall_s", max_wall_s, 0.0, 1e7, lo_open=True, unit="s")
     cfg = dict(campaign=2, prep_mu=prep_mu, young_Pa=young, wall_young_Pa=young * C.wall_young_Pa / C.young_Pa, programme=programme, amplitude=amp, frequency_hz=freq, rate_per_s=rate_per_s,
                cycles=n_cycles, mode=mode, boundary=boundary, n_particles=n, width_m=width, seed=seed,
                threads=threads, peak_rate_per_s=peak, inertial_number_at_p0=I0, rate_limit_per_s=limit,

@@ -8,14 +8,14 @@ import numpy as np
 from studies.campaign2.measures import COL
 
 
-def _plt():
+def pyplot():
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     return plt
 
 
-def _save(plt, fig, path, title=None):
+def save(plt, fig, path, title=None):
     if title:
         fig.suptitle(title)
     fig.tight_layout()
@@ -30,7 +30,7 @@ def _x(cfg, R):
 
 
 def stress_figure(out, cfg, R):
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(13, 4))
     g = 100 * R[:, COL["gamma"]]
     ax[0].plot(g, R[:, COL["tau_kPa"]], lw=0.8)
@@ -41,7 +41,7 @@ def stress_figure(out, cfg, R):
     ax[2].set(xlabel="p' [kPa]", ylabel="tau [kPa]")
     for a in ax:
         a.grid(alpha=0.3)
-    _save(plt, fig, out / "stress_paths.png", f"{cfg['label']}: undrained simple shear (compression-positive)")
+    save(plt, fig, out / "stress_paths.png", f"{cfg['label']}: undrained simple shear (compression-positive)")
 
 
 def _profile_outputs(cfg, n):
@@ -55,7 +55,7 @@ def _profile_outputs(cfg, n):
 
 
 def layer_figure(out, cfg, info, st, R):
-    plt = _plt()
+    plt = pyplot()
     L = st["layers"]
     nl = len(L[0][0])
     z = (np.arange(nl) + 0.5) / nl
@@ -75,11 +75,11 @@ def layer_figure(out, cfg, info, st, R):
     ax[0].legend(fontsize=7)
     for a in ax:
         a.grid(alpha=0.3)
-    _save(plt, fig, out / "layer_profiles.png", f"{cfg['label']}: profiles over {nl} layers")
+    save(plt, fig, out / "layer_profiles.png", f"{cfg['label']}: profiles over {nl} layers")
 
 
 def band_figure(out, cfg, info, bands):
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     g = np.array([100 * b[1] for b in bands]) if cfg["programme"] == "monotonic" else \
         np.array([b[0] / cfg["outputs_per_cycle"] for b in bands])
@@ -90,11 +90,11 @@ def band_figure(out, cfg, info, bands):
     ax.set(xlabel="gamma [%]" if cfg["programme"] == "monotonic" else "cycle [-]", ylabel="band z / H",
            ylim=(0, 1), title="shear band: centre, bar = width (none: Couette-like)")
     ax.grid(alpha=0.3)
-    _save(plt, fig, out / "shear_band.png")
+    save(plt, fig, out / "shear_band.png")
 
 
 def indices_figure(out, cfg, st, R):
-    plt = _plt()
+    plt = pyplot()
     x, xl = _x(cfg, R)
     fig, ax = plt.subplots(2, 3, figsize=(13, 7))
     for a, (name, lab) in zip(ax.flat, (("Phi_d", "Phi_d (cube)"), ("f_s", "f_s (cube)"), ("Z", "Z (whole)"),
@@ -110,17 +110,17 @@ def indices_figure(out, cfg, st, R):
         a.plot(xs, [d["D_c"] for d in dc], "o-", ms=3)
     a.set(xlabel=xl, ylabel="D_c / R50 (cube)")
     a.grid(alpha=0.3)
-    _save(plt, fig, out / "indices.png", f"{cfg['label']}: fabric and structure")
+    save(plt, fig, out / "indices.png", f"{cfg['label']}: fabric and structure")
 
 
 def map_figure(out, cfg, info, st):
     if not st["maps"]:
         return
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(st["maps"]), figsize=(4.5 * len(st["maps"]), 6), squeeze=False)
     for ax, m in zip(axes[0], st["maps"]):
         _map(fig, ax, info, m)
-    _save(plt, fig, out / "zx_volume_fraction.png")
+    save(plt, fig, out / "zx_volume_fraction.png")
 
 
 def _map(fig, ax, info, m):

@@ -58,7 +58,7 @@ def _s(v, f="{:.3g}"):
     return "-" if v is None else f.format(v)
 
 
-def _mark(ok, measured, criterion):
+def mark(ok, measured, criterion):
     if ok is None:
         return UNTESTED, measured, criterion
     return (AGREE if ok else DISAGREE), measured, criterion
@@ -89,20 +89,20 @@ def findings(out, runs):
         g = R[:, C["gamma"]]
         gpt, first = phase_transformation(R)
         if gpt is None and first is not None:
-            add("Monotonic: contractive to about 0.2 %", _mark(None, f"p' rises from the first output (gamma = "
+            add("Monotonic: contractive to about 0.2 %", mark(None, f"p' rises from the first output (gamma = "
                 f"{100 * first:.2g} %): phase transformation below the output interval", "gamma_PT in [0.05, 1] %"))
         else:
-            add("Monotonic: contractive to about 0.2 %", _mark(None if gpt is None else 0.0005 <= gpt <= 0.01,
+            add("Monotonic: contractive to about 0.2 %", mark(None if gpt is None else 0.0005 <= gpt <= 0.01,
                 "p' minimum at gamma = " + ("none" if gpt is None else f"{100 * gpt:.3g} %"), "gamma_PT in [0.05, 1] %"))
-        add("Monotonic: peak tau and p' at about 40 %", _mark(0.25 <= m["gamma_at_peak_tau"] <= 0.55,
+        add("Monotonic: peak tau and p' at about 40 %", mark(0.25 <= m["gamma_at_peak_tau"] <= 0.55,
             f"peak tau {m['tau_peak_kPa']:.1f} kPa at {100 * m['gamma_at_peak_tau']:.0f} %; peak p' "
             f"{R[:, C['p_kPa']].max():.1f} kPa at {100 * g[int(np.argmax(R[:, C['p_kPa']]))]:.0f} %",
             "gamma at peak tau in [25, 55] %"))
         late = R[g >= 0.6]
         cv = float(np.std(late[:, C["tau_kPa"]]) / abs(np.mean(late[:, C["tau_kPa"]]))) if len(late) else float("nan")
-        add("Monotonic: stable stress state from about 60 %", _mark(cv < 0.1 if math.isfinite(cv) else None,
+        add("Monotonic: stable stress state from about 60 %", mark(cv < 0.1 if math.isfinite(cv) else None,
             f"tau over 60-100 %: mean {_s(m['tau_stable_kPa'], '{:.1f}')} kPa, std/mean {cv:.3f}", "std/mean of tau < 0.1"))
-        add("Monotonic: mean overlap at most 1.5 %", _mark(m["mean_overlap_max"] <= 0.015,
+        add("Monotonic: mean overlap at most 1.5 %", mark(m["mean_overlap_max"] <= 0.015,
             f"max of the mean overlap {100 * m['mean_overlap_max']:.3f} % (E = {m['parameters']['young_Pa']:.3g} Pa)",
             "<= 1.5 %"))
         zb, g0, wd = m["shear_band_z_over_H"], m["shear_band_first_gamma"], m["shear_band_width_over_d"]
@@ -110,64 +110,63 @@ def findings(out, runs):
         ws = "-" if wd is None else f"{wd:.1f}"
         gs = "-" if g0 is None else f"{100 * g0:.0f} %"
         add("Monotonic: Couette-like flow below about 30 %, then a band near the top wall",
-            _mark(zb is not None and zb > 0.6 and g0 is not None and g0 >= 0.15,
+            mark(zb is not None and zb > 0.6 and g0 is not None and g0 >= 0.15,
                   f"band at z/H = {zs}, width {ws} d, steady from gamma = {gs}",
                   "band z/H > 0.6, appearing at gamma >= 15 %"))
         a = R[g > 0.1, C["angle_s1_x_deg"]]
         sd = float(np.std((a - np.median(a) + 90) % 180 - 90)) if len(a) else float("nan")
-        add("Monotonic: the sigma_1 direction is stable after 10 %", _mark(sd < 5.0 if len(a) else None,
+        add("Monotonic: the sigma_1 direction is stable after 10 %", mark(sd < 5.0 if len(a) else None,
             f"std of the sigma_1 angle in zx over gamma > 10 %: {sd:.2f} deg (median {np.median(a):.1f} deg)",
             "std < 5 deg"))
         k = int(np.argmax(R[:, C["Phi_d"]]))
-        add("Monotonic: Phi_d peaks at about 10 %, then steadies", _mark(0.03 <= g[k] <= 0.25,
+        add("Monotonic: Phi_d peaks at about 10 %, then steadies", mark(0.03 <= g[k] <= 0.25,
             f"Phi_d max {R[k, C['Phi_d']]:.3f} at {100 * g[k]:.1f} %; at 50 % {m['phi_d_at_50pct']:.3f}, at 100 % "
             f"{m['phi_d_at_100pct']:.3f}", "gamma at max Phi_d in [3, 25] %"))
         sel = g > 0.1
         ade = float(np.nanmedian(R[sel, C["angle_de1_phi1_deg"]]))
         asf = float(np.nanmedian(R[sel, C["angle_s1_phi1_deg"]]))
-        add("Monotonic: (d eps)_1-Phi_1 below 10 deg, sigma_1-Phi_1 about 0 deg", _mark(ade < 10 and asf < 5,
+        add("Monotonic: (d eps)_1-Phi_1 below 10 deg, sigma_1-Phi_1 about 0 deg", mark(ade < 10 and asf < 5,
             f"medians over gamma > 10 %: {ade:.1f} deg and {asf:.1f} deg", "< 10 deg and < 5 deg"))
         add("Monotonic: f_s high below 20 %, about 0 by 20-40 %, then near 0",
-            _mark(m["f_s_at_10pct"] > 2 * max(m["f_s_at_50pct"], 1e-6) and m["f_s_at_100pct"] < 0.02,
+            mark(m["f_s_at_10pct"] > 2 * max(m["f_s_at_50pct"], 1e-6) and m["f_s_at_100pct"] < 0.02,
                   f"f_s (cube) at 10 / 50 / 100 %: {m['f_s_at_10pct']:.3f} / {m['f_s_at_50pct']:.3f} / "
                   f"{m['f_s_at_100pct']:.3f}", "f_s(10 %) > 2 f_s(50 %), f_s(100 %) < 0.02"))
         z = R[:, C["Z"]]
         add("Monotonic: Z first drops, then follows p', then stays constant",
-            _mark(z.min() < z[0] and float(np.std(z[g >= 0.6])) < 0.1,
+            mark(z.min() < z[0] and float(np.std(z[g >= 0.6])) < 0.1,
                   f"Z {z[0]:.2f} at start, min {z.min():.2f} at {100 * g[int(np.argmin(z))]:.1f} %, "
                   f"{z[-1]:.2f} at 100 % (std over 60-100 %: {np.std(z[g >= 0.6]):.3f})",
                   "min below the start, std over 60-100 % < 0.1"))
         dc = m["D_c"]
         if len(dc) >= 3:
             d0, d50, d100 = dc[0]["D_c"], min(dc, key=lambda d: abs(d["gamma"] - 0.5))["D_c"], dc[-1]["D_c"]
-            add("Monotonic: D_c rises, then is constant after 50 %", _mark(d100 > d0 and abs(d100 / d50 - 1) < 0.05,
+            add("Monotonic: D_c rises, then is constant after 50 %", mark(d100 > d0 and abs(d100 / d50 - 1) < 0.05,
                 f"D_c {d0:.4f} at 0, {d50:.4f} at 50 %, {d100:.4f} at 100 %", "D_c(100) > D_c(0); |D_c(100)/D_c(50) - 1| < 5 %"))
     for A, text in ((0.001, "Cyclic 2 Hz: 0.1 % liquefies"),):
         r = _cyclic_2hz(runs, A)
-        add(text, _mark(None if r is None else r["liquefied"], "no run" if r is None else
+        add(text, mark(None if r is None else r["liquefied"], "no run" if r is None else
             f"liquefied {r['liquefied']} at cycle {_s(r['cycles_to_liquefaction'])} ({r['frequency_hz']:.3g} Hz)",
             "p'_cube < 1 kPa"))
     for A in (0.005, 0.01):
         r = _cyclic_2hz(runs, A)
         add(f"Cyclic 2 Hz: {100 * A:g} % shows phase transformation, then liquefies",
-            _mark(None if r is None else (r["gamma_phase_transformation"] is not None and r["liquefied"]),
+            mark(None if r is None else (r["gamma_phase_transformation"] is not None and r["liquefied"]),
                   "no run" if r is None else f"PT at gamma {_s(r['gamma_phase_transformation'])}, liquefied "
                   f"{r['liquefied']} at cycle {_s(r['cycles_to_liquefaction'])} ({r['frequency_hz']:.3g} Hz)",
                   "a p' minimum then a rise, and p' < 1 kPa"))
     for A in (0.05, 0.10):
         r = _cyclic_2hz(runs, A)
         if r is None:
-            add(f"Cyclic 2 Hz: {100 * A:g} % recovers stiffness after liquefaction, then fades", _mark(None, "no run", ""))
+            add(f"Cyclic 2 Hz: {100 * A:g} % recovers stiffness after liquefaction, then fades", mark(None, "no run", ""))
             continue
         R, C = _timeseries(out, r["label"])
-        per = r["config"]["outputs_per_cycle"]
         lc = r["cycles_to_liquefaction"]
         after = R[R[:, C["cycle"]] > (lc or 1e9) + 0.5]
         pmax = [float(after[(after[:, C["cycle"]] > c) & (after[:, C["cycle"]] <= c + 1), C["p_kPa"]].max())
                 for c in range(int(lc or 0) + 1, int(R[-1, C["cycle"]])) if len(after)]
         rec = bool(pmax) and max(pmax) > 5.0
         add(f"Cyclic 2 Hz: {100 * A:g} % recovers stiffness after liquefaction, then fades to complete liquefaction",
-            _mark(r["liquefied"] and rec, f"liquefied at cycle {_s(lc)}; p' peaks per later cycle "
+            mark(r["liquefied"] and rec, f"liquefied at cycle {_s(lc)}; p' peaks per later cycle "
                   f"{', '.join(f'{v:.1f}' for v in pmax)} kPa; stop {r['stop']} ({r['frequency_hz']:.3g} Hz)",
                   "liquefies, and p' recovers above 5 kPa in a later cycle"))
     big = [_cyclic_2hz(runs, A) for A in (0.5, 1.0)]
@@ -177,28 +176,28 @@ def findings(out, runs):
             (abs(t50 / t100 - 1) < 0.25 and max(t50, t100) < m["tau_stable_kPa"])
         bands = [b["shear_band_z_over_H"] for b in big]
         add("Cyclic 50 % and 100 %: a constant tau about the same at both, below the monotonic one",
-            _mark(ok, f"tau stable {_s(t50)} / {_s(t100)} kPa; monotonic {_s(m['tau_stable_kPa'])} kPa",
+            mark(ok, f"tau stable {_s(t50)} / {_s(t100)} kPa; monotonic {_s(m['tau_stable_kPa'])} kPa",
                   "|t50/t100 - 1| < 25 % and both below the monotonic"))
-        add("Cyclic 50 % and 100 %: a band near the top", _mark(all(b is not None and b > 0.6 for b in bands),
+        add("Cyclic 50 % and 100 %: a band near the top", mark(all(b is not None and b > 0.6 for b in bands),
             "band z/H " + " / ".join(_s(b, "{:.2f}") for b in bands), "z/H > 0.6 in the last cycle"))
-        add("Cyclic 50 % and 100 %: Phi_d about 0.15", _mark(all(abs(b["phi_d_final"] - 0.15) < 0.05 for b in big),
+        add("Cyclic 50 % and 100 %: Phi_d about 0.15", mark(all(abs(b["phi_d_final"] - 0.15) < 0.05 for b in big),
             f"Phi_d final {big[0]['phi_d_final']:.3f} / {big[1]['phi_d_final']:.3f}", "within 0.05 of 0.15"))
     else:
-        add("Cyclic 50 % and 100 %: constant tau, band, Phi_d 0.15", _mark(None, "runs missing", ""))
+        add("Cyclic 50 % and 100 %: constant tau, band, Phi_d 0.15", mark(None, "runs missing", ""))
     for A in (0.5, 1.0):
         fs = {f: _pick(runs, programme="cyclic", amplitude=A, frequency=f) for f in FREQUENCY_STUDY_HZ}
         have = {f: v[0] for f, v in fs.items() if v}
         if len(have) == 4:
             liq = {f: have[f]["liquefied"] for f in have}
             ok = (not liq[2.0]) and (not liq[5.0]) and liq[10.0] and liq[50.0]
-            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", _mark(ok,
+            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", mark(ok,
                 "liquefied: " + ", ".join(f"{f:g} Hz {liq[f]}" for f in sorted(liq)) + "; peak I at p'0: " +
                 ", ".join(f"{have[f]['config']['inertial_number_at_p0']:.2g}" for f in sorted(have)),
                 "as the thesis"))
         else:
-            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", _mark(None,
+            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", mark(None,
                 f"runs at {sorted(have)} Hz only", ""))
-    add("Frequency: no effect from 0.1 to 10 %", _mark(None, "the frequency study here covers 50 % and 100 % only "
+    add("Frequency: no effect from 0.1 to 10 %", mark(None, "the frequency study here covers 50 % and 100 % only "
         "(quick mode already raises the small amplitudes' frequency)", ""))
     return F
 

@@ -103,23 +103,21 @@ def write_summary(ccfg, out_root, stage=None, quiet=False, partial=False):
         stage = stage or json.loads((root / "cycles.json").read_text())
         pts = branch_points(stage)
         branches = read_branches(root)
-        rate = C3.MODE[ccfg["mode"]]["rate_per_s"]
-        have = {b["k"] for b in branches if abs(b["rate_per_s"] / rate - 1) < 1e-9}
+        have = {b["k"] for b in branches if C3.is_main_rate(ccfg, b["rate_per_s"])}
         missing = [k for k in pts if k not in have]
         if missing and not partial:
             if not quiet:
                 print(f"[campaign3 {ccfg['label']}] summary waits for branches {missing}", flush=True)
             return None
-        wall = stage["wall_time_s"] + sum(b["wall_time_s"] for b in branches)
-        summ = outputs.campaign_summary(ccfg, stage, branches, wall)
+        summ = outputs.campaign_summary(ccfg, stage, branches)
         summ["wall_time_definition"] = "cyclic stage + every branch, summed (the batch's elapsed time is less)"
         summ["missing_branches"] = [str(k) for k in missing]
         write_json(root / "summary.json", summ)
         series = []
         for b in summ["branches"]:
-            lab = "branch_liq" if b["k"] == "liq" else f"branch_k{b['k']:02d}"
-            if (root / lab / "timeseries.csv").is_file():
-                series.append((b["k"], read_timeseries(root / lab / "timeseries.csv")))
+            ts = root / C3.branch_config(ccfg, b["k"])["label"] / "timeseries.csv"
+            if ts.is_file():
+                series.append((b["k"], read_timeseries(ts)))
         try:
             outputs.campaign_figure(root, summ, series)
         except Exception as exc:   # a figure must not lose the summary

@@ -25,7 +25,7 @@ import hashlib
 import json
 
 from studies import parameters
-from studies.campaign2.config import _number   # the same one-line range check as campaign 2's
+from studies.campaign2.config import number   # campaign 2's one-line range check
 
 C = parameters.campaign(3)
 AMPLITUDE = 1e-3                      # gamma = 0.1 %
@@ -74,12 +74,12 @@ def campaign_config(specimen="mono", mode="quick", seed=0, threads=1, frequency_
     if not isinstance(threads, int) or not 1 <= threads <= 64:
         raise ValueError(f"threads: must be an integer in [1, 64], found {threads!r}")
     m = MODE[mode]
-    f = _number("frequency", m["frequency_hz"] if frequency_hz is None else frequency_hz, 0.0, 1e4, True, "Hz")
-    cyc = int(_number("max_cycles", m["max_cycles"] if max_cycles is None else max_cycles, 1, 1000))
-    E = _number("young", m["young_Pa"] if young_Pa is None else young_Pa, 1e6, 1e11, unit="Pa")
-    n_mono = m["n_mono"] if n is None else int(_number("n", n, 200, 2e6))
+    f = number("frequency", m["frequency_hz"] if frequency_hz is None else frequency_hz, 0.0, 1e4, True, "Hz")
+    cyc = int(number("max_cycles", m["max_cycles"] if max_cycles is None else max_cycles, 1, 1000))
+    E = number("young", m["young_Pa"] if young_Pa is None else young_Pa, 1e6, 1e11, unit="Pa")
+    n_mono = m["n_mono"] if n is None else int(number("n", n, 200, 2e6))
     if prep_mu is not None:
-        prep_mu = _number("prep_mu", prep_mu, 0.0, 2.0)
+        prep_mu = number("prep_mu", prep_mu, 0.0, 2.0)
     notes = []
     if abs(f / THESIS_FREQUENCY_HZ - 1) > 1e-12:
         notes.append(f"cyclic shear at {f:g} Hz, not the thesis's {THESIS_FREQUENCY_HZ:g} Hz")
@@ -109,13 +109,18 @@ def campaign_label(cfg):
     return s + ("_ref" if cfg["mode"] == "reference" else "")
 
 
+def is_main_rate(ccfg, rate_per_s):
+    """Whether a branch ran at the mode's reconsolidation rate (the campaign's tables use those)."""
+    return abs(rate_per_s / MODE[ccfg["mode"]]["rate_per_s"] - 1) < 1e-9
+
+
 def branch_config(ccfg, k, rate_per_s=None, target_kPa=None, cycle_of_liquefaction=None, cycles_run=None):
     """One branch: reconsolidation from the end of cycle k (or k = 'liq', the liquefaction
     point). Refuses a rate <= 0, a target of the wrong sign and a cycle beyond liquefaction."""
     rate = MODE[ccfg["mode"]]["rate_per_s"] if rate_per_s is None else rate_per_s
-    rate = _number("rate", rate, 0.0, 10.0, lo_open=True, unit="1/s (vertical strain rate, compression > 0)")
+    rate = number("rate", rate, 0.0, 10.0, lo_open=True, unit="1/s (vertical strain rate, compression > 0)")
     if target_kPa is not None:
-        target_kPa = _number("target", target_kPa, 0.0, 1e5, lo_open=True,
+        target_kPa = number("target", target_kPa, 0.0, 1e5, lo_open=True,
                              unit="kPa (sigma'_v, compression-positive)")
     if k != "liq":
         if isinstance(k, bool) or not isinstance(k, int) or k < 1:

@@ -19,7 +19,7 @@ from studies import runner
 from studies.campaign2 import config as C2
 from studies.campaign2.measures import COL
 from studies.campaign2.run import ShearStudy, schedule, shear_simulation
-from studies.campaign2.specimen import cube_stress, void_ratios
+from studies.campaign2.specimen import void_ratios
 from studies.campaign3 import config as C3
 from studies.campaign3 import specimen as SP3
 from studies.filelock import FileLock, lock_path
@@ -46,11 +46,11 @@ class CyclicStage(ShearStudy):
         self.title = self.title.replace("campaign 2", "campaign 3 (cyclic stage)")
 
     def _save_branch_point(self, sim, name, row, cycle):
-        s = cube_stress(sim)
+        """The engine state now, with the measures of the output just taken (row)."""
         e_g, e_c, _ = void_ratios(sim)
         meta = dict(kind=CHECKPOINT_KIND, specimen=self.info["specimen"], specimen_sha=self.info["specimen_sha"],
                     specimen_kind=self.cfg3["specimen"], campaign_identity=C3.identity(self.cfg3), cycle=cycle,
-                    sigma_v_kPa=float(s[2, 2]) / 1e3, p_kPa=float(np.trace(s) / 3) / 1e3, e_global=float(e_g),
+                    sigma_v_kPa=float(row[COL["sv_kPa"]]), p_kPa=float(row[COL["p_kPa"]]), e_global=float(e_g),
                     e_cube=float(e_c), Zm=float(row[COL["Zm"]]), Z=float(row[COL["Z"]]), t_s=float(sim.time_s),
                     step=int(sim.step_count))
         path = self.outdir / "cycles" / f"{name}.npz"
@@ -110,7 +110,7 @@ def run_cyclic(cfg, out_root, resume="auto", figures=True, quiet=False):
         liq = st.get("liquefied_sv")
         R = np.asarray(res.rows, dtype=float)
         prm = (spec.provenance or {}).get("parameters") or {}
-        by_class, z_all = SP3.coordination_by_class(sim)
+        by_class = SP3.coordination_by_class(sim)[0]
         rec = dict(campaign_identity=C3.identity(cfg), config=cfg, specimen=str(path), specimen_sha=info["specimen_sha"],
                    specimen_record={k: prm.get(k) for k in (
                        "sigma_v_cube_Pa", "sigma_h_cube_Pa", "p_cube_Pa", "K0_cube", "e_global", "e_cube", "Z", "Zm",

@@ -9,16 +9,10 @@ import math
 import numpy as np
 
 from engine_ext import atomic_io
+from studies.campaign2.figures import pyplot, save
 from studies.campaign3 import config as C3
 from studies.campaign3.analysis import envelope
 from studies.campaign3.reconsolidation import COL
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def _s(v, f="{:.4g}"):
@@ -42,7 +36,7 @@ def write_branch(out, b, summ, rows, figures=True):
 
 
 def branch_figure(out, title, R, summ):
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
     raw = np.maximum(R[:, COL["sv_kPa"]], 1e-4)
     s = np.maximum(envelope(R[:, COL["sv_kPa"]]), 1e-4)     # the stress the specimen holds from then on
@@ -67,14 +61,14 @@ def branch_figure(out, title, R, summ):
         ax[2].set(xlabel="sigma'_v (kPa)", ylabel="E_s = d sigma'_v / d eps_v (MPa)",
                   title=f"m = {_s(summ['m_exponent'], '{:.3f}')}")
     fig.suptitle(title, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "reconsolidation.png", dpi=110)
-    plt.close(fig)
+    save(plt, fig, out / "reconsolidation.png")
 
 
-def campaign_summary(ccfg, stage, branches, wall_time_s):
-    """The campaign folder's summary.json (the issue's keys, and more)."""
-    main = [b for b in branches if abs(b["rate_per_s"] / C3.MODE[ccfg["mode"]]["rate_per_s"] - 1) < 1e-9]
+def campaign_summary(ccfg, stage, branches):
+    """The campaign folder's summary.json (the issue's keys, and more); wall_time_s is the cyclic
+    stage's and every branch's, summed."""
+    main = [b for b in branches if C3.is_main_rate(ccfg, b["rate_per_s"])]
+    wall_branches = sum(b["wall_time_s"] for b in branches)
     main.sort(key=lambda b: (b["k"] == "liq", b["k"] if b["k"] != "liq" else 0))
     liq = next((b for b in main if b["k"] == "liq"), None)
     fit = liq or (min(main, key=lambda b: b["sigma_v_start_kPa"]) if main else None)
@@ -86,8 +80,8 @@ def campaign_summary(ccfg, stage, branches, wall_time_s):
     return dict(
         specimen=ccfg["specimen"], mode=ccfg["mode"], label=ccfg["label"],
         sigma_v0_kPa=rec["sigma_v_cube_Pa"] / 1e3, cycle_of_liquefaction=stage["cycle_of_liquefaction"],
-        cycles_run=stage["cycles_run"], wall_time_s=wall_time_s,
-        wall_time_cyclic_stage_s=stage["wall_time_s"], wall_time_branches_s=sum(b["wall_time_s"] for b in branches),
+        cycles_run=stage["cycles_run"], wall_time_s=stage["wall_time_s"] + wall_branches,
+        wall_time_cyclic_stage_s=stage["wall_time_s"], wall_time_branches_s=wall_branches,
         branches=[{k: b.get(k) for k in keys} for b in main],
         m_exponent=fit["m_exponent"] if fit else None, m_from_branch=fit["k"] if fit else None,
         solidified_entry_kPa=fit["solidified_entry_kPa"] if fit else None,
@@ -144,7 +138,7 @@ def at_thesis_stress(summ):
 
 def campaign_figure(out, summ, series):
     """e - log sigma'_v of every branch (main rate), and C_r against the residual stress."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
     for k, R in series:
         s = np.maximum(envelope(R[:, COL["sv_kPa"]]), 1e-4)
@@ -163,6 +157,4 @@ def campaign_figure(out, summ, series):
     ax[2].plot([s0 / 10 ** r[2] for r in th["table"]], [r[3] for r in th["table"]], "s--", label="thesis")
     ax[2].set(xlabel="sigma'_v at the start (kPa)", ylabel="C_r")
     ax[2].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "campaign.png", dpi=110)
-    plt.close(fig)
+    save(plt, fig, out / "campaign.png")

@@ -17,7 +17,7 @@ import numpy as np
 from engine_ext import atomic_io
 from studies import runner
 from studies.campaign2.measures import centroid_distance
-from studies.campaign2.specimen import BOTTOM, TOP, cube_stress, in_box, void_ratios
+from studies.campaign2.specimen import BOTTOM, TOP, cube_stress, in_box
 from studies.campaign3 import analysis, config as C3
 from studies.campaign3.specimen import coordination_by_class
 from studies.runner import Column, column_index
@@ -66,7 +66,9 @@ class Branch(runner.Study):
 
     def start(self, sim):
         zb, zt = sorted(sim.wall_positions_m()[:2])
+        r = np.asarray(sim.radii_m)
         self.st = dict(t0_s=float(sim.time_s), step0=int(sim.step_count), H0_m=float(zt - zb),
+                       solid_m3=float((4.0 / 3.0 * math.pi * r ** 3).sum()),
                        D_c_start=self._dc(sim), Z_by_class_start=coordination_by_class(sim)[0])
 
     def _dc(self, sim):
@@ -92,7 +94,8 @@ class Branch(runner.Study):
     def measure(self, sim):
         s = cube_stress(sim)
         zb, zt = sorted(sim.wall_positions_m()[:2])
-        e_g, _, _ = void_ratios(sim)
+        H = np.asarray(sim.cell_H_m)
+        e_g = H[0, 0] * H[1, 1] * (zt - zb) / self.st["solid_m3"] - 1.0    # as void_ratios, its solid volume kept
         ws = sim.wall_stresses()
         cs = sim.contact_stats()
         n = float(cs["n_particles"])

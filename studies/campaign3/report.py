@@ -4,14 +4,15 @@ this run' table of every chapter-6 finding (spec/campaigns.md), each marked agre
 not testable here by a stated criterion."""
 from __future__ import annotations
 
+from engine_ext import atomic_io
+from studies.campaign2.report import mark
 from studies.campaign3 import config as C3
 from studies.campaign3.outputs import _s, at_thesis_stress, cr_table
-from engine_ext import atomic_io
 
 
 def _mark(ok, measured, criterion):
-    word = "not testable here" if ok is None else ("agrees" if ok else "disagrees")
-    return f"{word} | {measured} | {criterion}"
+    """A table row's 'verdict | measured | criterion' cells (campaign 2's verdict words)."""
+    return " | ".join(mark(ok, measured, criterion))
 
 
 def findings(summ):
