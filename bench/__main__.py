@@ -1,13 +1,18 @@
-"""Benchmark: engine_ext against YADE's closest built-in law on the same specimen.
+"""Benchmark: engine_ext against YADE, LAMMPS and LIGGGHTS on the same specimen.
 
-    /usr/bin/python3 -m bench [--json PATH] [--steps N] [--yade-steps N] [--no-yade] [--quick]
+    /usr/bin/python3 -m bench [--steps N] [--yade-steps N] [--no-yade] [--no-peers] [--quick]
 
 Specimen: 2000 equal spheres, d = 1.8 mm, E = 1e9 Pa, mu = 0.5, mu_r = 0.3, K0-consolidated by
-engine_ext to sigma_z = 100 kPa (cached in bench/out/). Load: constant-volume cyclic simple shear
-gamma_xy = 1 % sin(2 pi 5 Hz t), the same dt (Eq. 3.23, N = 15) on both engines. YADE runs
-CohFrictMat + Law2_ScGeom6D_CohFrictPhys_CohesionMoment (alphaKr = 0.25, etaRoll = mu_r/2: the same
-k_r and rolling limit for equal spheres; no dashpot), engine_ext the thesis law (with dashpot).
-Each figure is a ratio measured in this one run on this machine. Results go to bench/RESULTS.md.
+engine_ext (cached in bench/out/). Load: constant-volume cyclic simple shear
+gamma_xy = 1 % sin(2 pi 5 Hz t), the same dt (Eq. 3.23, N = 15) on every engine.
+- engine_ext: the thesis law, particles in spatial order (options reorder=True); 1 and 2 threads in
+  one process, and 1 and 2 one-thread processes side by side (the process-per-job design).
+- YADE: CohFrictMat + Law2_ScGeom6D_CohFrictPhys_CohesionMoment (alphaKr = 0.25, etaRoll = mu_r/2:
+  the same k_r and rolling limit for equal spheres; no dashpot).
+- LAMMPS (1 and 2 MPI ranks) and LIGGGHTS (1): the mapping of studies/peers, which records
+  term by term where each peer's law differs from the thesis's.
+Each figure is a ratio measured in this one run on this machine. Results go to bench/out/bench.json
+and bench/RESULTS.md.
 """
 from __future__ import annotations
 
@@ -16,6 +21,8 @@ import json
 import os
 import platform
 import resource
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -58,19 +65,34 @@ def tiled(pack, reps):
     return np.vstack(xs), np.concatenate(rs), H * np.array(reps, float)[None, :]
 
 
-def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200):
+def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reorder=True):
     mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
                       mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
-    sim = ee.simulation(x, r, H, material=mat, options=ee.options(rolling=rolling, threads=threads), dt_s=dt_s)
+    opts = dict(rolling=rolling, threads=threads)
+    if reorder:  # only then: builds before issue 13 (bench.compare_builds) have no such option
+        opts["reorder"] = True
+    sim = ee.simulation(x, r, H, material=mat, options=ee.options(**opts), dt_s=dt_s)
     sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
     sim.run(warmup)
     t0 = time.perf_counter()
     sim.run(steps)
     wall = time.perf_counter() - t0
-    return dict(pps=len(r) * steps / wall, wall_s=wall, steps=steps, n=len(r), dt_s=sim.dt_s,
-                bytes_per_particle=sim.bytes / len(r), rebuilds=sim.neighbor_rebuilds,
-                stress_kPa=(sim.stress_Pa() / 1e3).tolist(), Z=sim.contact_stats()["Z"],
+    st = sim.contact_stats()
+    return dict(pps=len(r) * steps / wall, wall_s=wall, steps=steps, n=len(r), dt_s=sim.dt_s, reorder=reorder,
+                bytes_per_particle=sim.bytes / len(r), rebuilds=sim.neighbor_rebuilds, n_pairs=sim.n_pairs,
+                n_contacts=st["n_contacts"], ns_per_contact_step=wall / steps / max(1, st["n_contacts"]) * 1e9,
+                stress_kPa=(sim.stress_Pa() / 1e3).tolist(), Z=st["Z"],
                 volume_rel_change=sim.volume_m3 / abs(np.linalg.det(H)) - 1.0)
+
+
+def process_jobs(pack_path, steps, copies, reorder=True):
+    """`copies` 1-thread engine_ext jobs started together in separate processes (the
+    process-per-job design); returns each one's particle-steps/s."""
+    cmd = [sys.executable, "-m", "bench.ext_job", str(pack_path), str(steps), "1", "1" if reorder else "0"]
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, cwd=ROOT, env=env) for _ in range(copies)]
+    out = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    return [o["pps"] for o in out]
 
 
 def yade_run(pack_path, steps, threads, dt_s):
@@ -94,12 +116,17 @@ def machine():
     return dict(cpu=model, cores=os.cpu_count(), python=platform.python_version(), platform=platform.platform())
 
 
+def median(runs):
+    return sorted(runs, key=lambda q: q["pps"])[len(runs) // 2]
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m bench", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--json", default=None)
-    ap.add_argument("--steps", type=int, default=20000, help="engine_ext steps per timing run")
+    ap.add_argument("--json", default=str(OUT / "bench.json"))
+    ap.add_argument("--steps", type=int, default=20000, help="engine_ext and peer steps per timing run")
     ap.add_argument("--yade-steps", type=int, default=4000)
     ap.add_argument("--no-yade", action="store_true")
+    ap.add_argument("--no-peers", action="store_true", help="skip LAMMPS and LIGGGHTS")
     ap.add_argument("--quick", action="store_true", help="fewer steps and no 64k scaling point")
     ap.add_argument("--repeat", type=int, default=3, help="alternating 1/2-thread engine runs (median reported)")
     ap.add_argument("--results", default=str(ROOT / "bench" / "RESULTS.md"))
@@ -109,20 +136,27 @@ def main(argv=None):
     pack = dict(np.load(pack_path))
     x, r, H = pack["positions_m"], pack["radii_m"], pack["cell_H_m"]
     out = dict(machine=machine(), specimen=str(pack_path.relative_to(ROOT)), n_particles=len(r),
-               e=float(pack["e"]), gamma0=GAMMA0, frequency_hz=FREQ_HZ)
+               e=float(pack["e"]), gamma0=GAMMA0, frequency_hz=FREQ_HZ, steps=steps)
     # This shared machine is noisy: 1- and 2-thread runs alternate `repeat` times and the
     # medians are reported, with every value kept in the JSON.
     print(f"[bench] engine_ext, rolling on, 1 and 2 threads, {a.repeat} alternating repeats ...", flush=True)
-    runs1, runs2 = [], []
+    runs1, runs2, jobs1, jobs2 = [], [], [], []
     for _ in range(a.repeat):
         runs1.append(engine_run(x, r, H, steps, 1))
         runs2.append(engine_run(x, r, H, steps, 2))
-    med = lambda runs: sorted(runs, key=lambda q: q["pps"])[len(runs) // 2]  # noqa: E731
-    e1, e2 = med(runs1), med(runs2)
+        jobs1.append(process_jobs(pack_path, steps, 1)[0])  # the process-per-job design: 1 job, then 2 at once
+        jobs2.append(sum(process_jobs(pack_path, steps, 2)))
+    e1, e2 = median(runs1), median(runs2)
     e1_off = engine_run(x, r, H, steps, 1, rolling=False)
+    e1_noreorder = engine_run(x, r, H, steps, 1, reorder=False)
     out.update(ext_pps_1t=e1["pps"], ext_pps_2t=e2["pps"], ext_pps_1t_rolling_off=e1_off["pps"],
-               ext_bytes_per_particle=e1["bytes_per_particle"], dt_s=e1["dt_s"], ext_run_1t=e1, ext_run_2t=e2,
-               ext_pps_1t_all=[q["pps"] for q in runs1], ext_pps_2t_all=[q["pps"] for q in runs2])
+               ext_pps_1t_no_reorder=e1_noreorder["pps"],
+               ext_bytes_per_particle=e1["bytes_per_particle"], ext_ns_per_contact_step=e1["ns_per_contact_step"],
+               dt_s=e1["dt_s"], ext_run_1t=e1, ext_run_2t=e2,
+               ext_pps_1t_all=[q["pps"] for q in runs1], ext_pps_2t_all=[q["pps"] for q in runs2],
+               ext_jobs_pps_1_all=jobs1, ext_jobs_pps_2_all=jobs2,
+               ext_jobs_pps_1=sorted(jobs1)[len(jobs1) // 2], ext_jobs_pps_2=sorted(jobs2)[len(jobs2) // 2])
+    out["jobs_speedup_ext"] = out["ext_jobs_pps_2"] / out["ext_jobs_pps_1"]
     if not a.no_yade:
         print("[bench] YADE CohFrictMat, 1 and 2 threads ...", flush=True)
         y1 = yade_run(pack_path, 1000 if a.quick else a.yade_steps, 1, e1["dt_s"])
@@ -131,66 +165,87 @@ def main(argv=None):
                    yade_run_1t=y1, yade_run_2t=y2,
                    ratio_ext_over_yade_1t=e1["pps"] / y1["particle_steps_per_s"],
                    ratio_ext_over_yade_2t=e2["pps"] / y2["particle_steps_per_s"])
+    if not a.no_peers:
+        out.update(peer_runs(pack, steps, e1["dt_s"]))
+        if "lammps_pps_1t" in out:
+            out["ratio_ext_over_lammps_1t"] = e1["pps"] / out["lammps_pps_1t"]
+            out["ratio_ext_over_lammps_2t"] = max(e2["pps"], out["ext_jobs_pps_2"]) / out["lammps_pps_2t"]
     out["thread_speedup_ext"] = e2["pps"] / e1["pps"]
     out["rolling_cost_ratio"] = e1_off["pps"] / e1["pps"]
-    # Cost against N, on periodic replicas of the specimen (2k ... 64k), 1 thread.
-    reps_list = [(1, 1, 1), (2, 1, 1), (2, 2, 1), (2, 2, 2), (4, 2, 2)] + ([] if a.quick else [(4, 4, 2)])
-    scaling = []
-    for reps in reps_list:
-        xs, rs, Hs = tiled(pack, reps)
-        n_steps = max(500, int(steps * 2000 / len(rs)))
-        res = engine_run(xs, rs, Hs, n_steps, 1, dt_s=e1["dt_s"])
-        scaling.append(dict(n=len(rs), seconds_per_step=res["wall_s"] / n_steps, pps=res["pps"],
-                            bytes_per_particle=res["bytes_per_particle"]))
-        print(f"[bench] N = {len(rs):6d}: {res['pps']/1e6:6.2f} M particle-steps/s", flush=True)
-    n_arr = np.array([s["n"] for s in scaling], float)
-    t_arr = np.array([s["seconds_per_step"] for s in scaling])
-    out["scaling"] = scaling
-    out["scaling_exponent"] = float(np.polyfit(np.log(n_arr), np.log(t_arr), 1)[0])
+    out["reorder_gain_2k"] = e1["pps"] / e1_noreorder["pps"]
+    out.update(scaling_runs(pack, steps, e1["dt_s"], a.quick))
+    out.update(reference_path_estimate(out))
     out["peak_rss_kB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    if a.json:
-        Path(a.json).write_text(json.dumps(out, indent=2))
+    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.json).write_text(json.dumps(out, indent=2))
+    from bench.results import write_results
     write_results(out, a, Path(a.results))
     print(json.dumps({k: v for k, v in out.items() if isinstance(v, (int, float, str))}, indent=2))
 
 
-def write_results(o, a, path):
-    f = lambda v: f"{v/1e6:.2f} M" if isinstance(v, (int, float)) else "n/a"  # noqa: E731
-    lines = [
-        "# Benchmark results", "",
-        f"Command: `/usr/bin/python3 -m bench{' --quick' if a.quick else ''}` (from the repository root, after "
-        "`bash scripts/setup.sh`). Every figure below comes from that one run; ratios are within the run.", "",
-        f"Machine: {o['machine']['cpu']}, {o['machine']['cores']} cores; {o['machine']['platform']}.", "",
-        f"Specimen: {o['n_particles']} equal spheres, d = 1.8 mm, E = 1e9 Pa, mu = 0.5, mu_r = 0.3, K0-consolidated "
-        f"to sigma_z = 100 kPa by engine_ext (e = {o['e']:.4f}). Load: constant-volume cyclic simple shear "
-        f"gamma_xy = {o['gamma0']*100:.0f} % sin(2 pi {o['frequency_hz']:.0f} Hz t), dt = {o['dt_s']:.4e} s "
-        "(Eq. 3.23, N = 15) on both engines.", "",
-        "| engine | threads | particle-steps/s |", "|---|---|---|",
-        f"| engine_ext (thesis law, rolling on) | 1 | {f(o['ext_pps_1t'])} (median; all: "
-        f"{', '.join(f'{v/1e6:.2f}' for v in o['ext_pps_1t_all'])}) |",
-        f"| engine_ext (thesis law, rolling on) | 2 | {f(o['ext_pps_2t'])} (median; all: "
-        f"{', '.join(f'{v/1e6:.2f}' for v in o['ext_pps_2t_all'])}) |",
-        f"| engine_ext (rolling off) | 1 | {f(o['ext_pps_1t_rolling_off'])} |",
-        f"| YADE 2023.02a CohFrictMat | 1 | {f(o.get('yade_pps_1t'))} |",
-        f"| YADE 2023.02a CohFrictMat | 2 | {f(o.get('yade_pps_2t'))} |", "",
-    ]
-    if "ratio_ext_over_yade_1t" in o:
-        lines += [f"- engine_ext / YADE, 1 thread: **{o['ratio_ext_over_yade_1t']:.1f}x** (target >= 10x); "
-                  f"2 threads: {o['ratio_ext_over_yade_2t']:.1f}x."]
-    lines += [f"- engine_ext thread speedup 1 -> 2 (ratio of medians): **{o['thread_speedup_ext']:.2f}x** (target >= 1.7x). "
-              "Two threads only pay on an otherwise idle machine (docs/performance.md).",
-              f"- Rolling off / rolling on throughput: {o['rolling_cost_ratio']:.2f} (the rolling slot is compiled out when off).",
-              f"- engine_ext memory: **{o['ext_bytes_per_particle']:.0f} bytes per particle** (its own arrays: particles, "
-              "pair list with history, gather lists, neighbour state; target < 1 KB).",
-              f"- Cost against N (1 thread, periodic replicas): fitted exponent **{o['scaling_exponent']:.3f}** "
-              "(time per step ~ N^exponent; 1 is linear).", "",
-              "| N | M particle-steps/s | bytes/particle |", "|---|---|---|"]
-    lines += [f"| {s['n']} | {s['pps']/1e6:.2f} | {s['bytes_per_particle']:.0f} |" for s in o["scaling"]]
-    lines += ["", "Where the time goes: docs/performance.md (perf and callgrind profiles).", "",
-              "The two engines do not run the identical law: YADE's CohFrictMat has no dashpot and caps its "
-              "bending and twisting moments separately; engine_ext runs the thesis law with its dashpot. "
-              "The stress after the run is recorded in the JSON (`--json`) for both.", ""]
-    path.write_text("\n".join(lines))
+def peer_runs(pack, steps, dt_s):
+    """LAMMPS at 1 and 2 MPI ranks and LIGGGHTS at 1, on the same specimen, dt and shear."""
+    from bench.peers import run_lammps, run_liggghts
+    from studies.peers.lammps import LammpsRunError, lammps_available
+    from studies.peers.liggghts import liggghts_available
+    out = {}
+    if lammps_available():
+        print("[bench] LAMMPS pair_style granular, 1 and 2 MPI ranks ...", flush=True)
+        for ranks in (1, 2):
+            try:
+                res = run_lammps(pack, PARAMS, steps, ranks, dt_s, GAMMA0, FREQ_HZ, OUT / f"lammps_{ranks}")
+                out[f"lammps_pps_{ranks}t"] = res["pps"]
+                out[f"lammps_run_{ranks}t"] = res
+            except LammpsRunError as exc:
+                out[f"lammps_error_{ranks}t"] = str(exc)[:500]
+    else:
+        out["lammps_error_1t"] = "lmp not found (Debian package lammps)"
+    if liggghts_available():
+        print("[bench] LIGGGHTS pair_style gran, 1 rank ...", flush=True)
+        try:
+            res = run_liggghts(pack, PARAMS, steps, dt_s, GAMMA0, FREQ_HZ, OUT / "liggghts_1")
+            out["liggghts_pps_1t"] = res["pps"]
+            out["liggghts_run_1t"] = res
+        except LammpsRunError as exc:
+            out["liggghts_error_1t"] = str(exc)[:500]
+    else:
+        out["liggghts_error_1t"] = "liggghts not found (Debian package liggghts)"
+    return out
+
+
+def scaling_runs(pack, steps, dt_s, quick):
+    """Cost against N on periodic replicas of the specimen (2k ... 64k), 1 thread, reordered;
+    the largest also without reordering."""
+    reps_list = [(1, 1, 1), (2, 1, 1), (2, 2, 1), (2, 2, 2), (4, 2, 2)] + ([] if quick else [(4, 4, 2)])
+    scaling = []
+    for reps in reps_list:
+        xs, rs, Hs = tiled(pack, reps)
+        n_steps = max(500, int(steps * 2000 / len(rs)))
+        res = engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s)
+        scaling.append(dict(n=len(rs), seconds_per_step=res["wall_s"] / n_steps, pps=res["pps"],
+                            bytes_per_particle=res["bytes_per_particle"], ns_per_contact_step=res["ns_per_contact_step"]))
+        print(f"[bench] N = {len(rs):6d}: {res['pps']/1e6:6.2f} M particle-steps/s", flush=True)
+    plain = engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s, reorder=False)
+    n_arr = np.array([s["n"] for s in scaling], float)
+    t_arr = np.array([s["seconds_per_step"] for s in scaling])
+    return dict(scaling=scaling, scaling_exponent=float(np.polyfit(np.log(n_arr), np.log(t_arr), 1)[0]),
+                reorder_gain_largest=scaling[-1]["pps"] / plain["pps"], largest_n=len(rs),
+                largest_pps_no_reorder=plain["pps"])
+
+
+# The thesis's campaign-1 specimen and programme (campaigns.md): 16,672 particles, 5 Hz, ~70 cycles.
+REFERENCE_PATH = dict(n=16672, frequency_hz=5.0, cycles=70)
+
+
+def reference_path_estimate(o):
+    """Wall time of one reference campaign-1 path from the measured throughput at N closest to
+    the thesis's, at the bench's dt (the same d and E)."""
+    ref = REFERENCE_PATH
+    near = min(o["scaling"], key=lambda s: abs(s["n"] - ref["n"]))
+    steps = ref["cycles"] / (ref["frequency_hz"] * o["dt_s"])
+    wall_s = ref["n"] * steps / near["pps"]
+    return dict(reference_path_steps=steps, reference_path_pps=near["pps"], reference_path_pps_at_n=near["n"],
+                reference_path_wall_h=wall_s / 3600.0)
 
 
 if __name__ == "__main__":

@@ -33,7 +33,8 @@ def worker(build, pack_path, steps, threads):
         raise RuntimeError(f"engine_ext came from {ee.__file__}, not from {build}")
     from bench.__main__ import engine_run
     pk = np.load(pack_path)
-    res = engine_run(pk["positions_m"], pk["radii_m"], pk["cell_H_m"], steps, threads)
+    # Creation order on both: builds before issue 13 have no reorder option.
+    res = engine_run(pk["positions_m"], pk["radii_m"], pk["cell_H_m"], steps, threads, reorder=False)
     return dict(pps=res["pps"], wall_s=res["wall_s"], engine=ee.__file__, stress_Pa=[[v * 1e3 for v in row]
                                                                                         for row in res["stress_kPa"]])
 

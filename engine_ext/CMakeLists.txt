@@ -18,7 +18,8 @@ add_library(engine_ext_core STATIC
   src/simulation.cpp
   src/walls.cpp
   src/state.cpp
-  src/voronoi_measures.cpp)
+  src/voronoi_measures.cpp
+  src/reorder.cpp)
 target_include_directories(engine_ext_core PUBLIC include ${VORO_INCLUDE})
 target_link_libraries(engine_ext_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX ${VORO_LIB})
 target_compile_options(engine_ext_core PRIVATE -Wall -Wextra)

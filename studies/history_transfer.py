@@ -20,6 +20,7 @@ import warnings
 
 import numpy as np
 
+from engine_ext import state_io
 from studies.specimen_io import FLAG_ROLLING_LIMIT, FLAG_SLIDING, ContactHistory
 
 ACTIVE, SLIDING, ROLLING_LIMIT = 1, 2, 4      # engine pair_flags bits
@@ -41,7 +42,7 @@ def state_with_history(sim, spec, warn: bool = True) -> dict:
     """sim.get_state() with spec's velocities, spins, stress and contact history (module doc).
     Particle-wall contacts are not pairs and are left out; a particle contact with no pair in
     the rebuilt list is dropped with a warning."""
-    st = sim.get_state()
+    st = state_io.in_particle_order(sim.get_state())
     st["velocities_m_per_s"] = np.array(spec.velocities_m_per_s)
     st["spins_rad_per_s"] = np.array(spec.spins_rad_per_s)
     c = spec.contacts

@@ -31,7 +31,7 @@ import time
 import traceback
 
 CHECK_NAMES = ("restitution", "timestep", "inertial", "isostatic", "wavepaths",
-               "crossengine", "hardcases", "speed", "walls")
+               "crossengine", "crosslammps", "hardcases", "speed", "walls")
 
 # Parts each check is expected to have; a missing one is reported "not available".
 EXPECTED_PARTS = {
@@ -41,6 +41,7 @@ EXPECTED_PARTS = {
     "isostatic": ("theory",),
     "wavepaths": ("theory",),
     "crossengine": ("main",),
+    "crosslammps": ("main",),
     "hardcases": ("main",),
     "speed": ("main",),
     "walls": ("main",),
@@ -49,7 +50,7 @@ EXPECTED_PARTS = {
 THEORY_MODULES = ("verify.restitution_theory", "verify.timestep_theory", "verify.inertial",
                   "verify.isostatic", "verify.wavepaths")
 # Modules written by others (engine side).  Import failures are recorded, not raised.
-OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls"]
+OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls", "verify.crosslammps"]
 
 _REGISTRY: dict = {}          # name -> {part: {"fn", "description", "module"}}
 _UNAVAILABLE: dict = {}       # module name -> reason

@@ -47,6 +47,21 @@ void set_vec3(std::vector<Vec3>& dst, const Array& a, const char* name) {
   dst = std::move(v);
 }
 
+// Per-particle arrays cross the boundary in the user's order (particle id), whatever the slot
+// order inside (Options::reorder).
+template <class T>
+std::vector<T> to_user(const Simulation& s, const std::vector<T>& a) {
+  std::vector<T> b(a.size());
+  for (size_t k = 0; k < a.size(); ++k) b[s.P.id[k]] = a[k];
+  return b;
+}
+
+void set_user_vec3(const Simulation& s, std::vector<Vec3>& dst, const Array& a, const char* name) {
+  std::vector<Vec3> v(dst.size());
+  set_vec3(v, a, name);
+  for (size_t k = 0; k < dst.size(); ++k) dst[k] = v[s.P.id[k]];
+}
+
 py::dict contact_arrays(const Simulation& s) {
   const auto& pairs = s.pairs;
   std::vector<int> I, J;
@@ -54,11 +69,15 @@ py::dict contact_arrays(const Simulation& s) {
   std::vector<double> fn, overlap;
   std::vector<int> sliding, rolling;
   const Mat3& H = s.cell.H();
-  for (size_t p = 0; p < pairs.size(); ++p) {
+  std::vector<size_t> by_id;  // contacts in (id i, id j) order, whatever the slot order
+  for (size_t p = 0; p < pairs.size(); ++p)
+    if (pairs.history[p].active && pairs.history[p].normal_force_prev_N > 0) by_id.push_back(p);
+  auto key = [&](size_t p) { return std::make_pair(s.P.id[pairs.i[p]], s.P.id[pairs.j[p]]); };
+  std::stable_sort(by_id.begin(), by_id.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
+  for (const size_t p : by_id) {
     const auto& h = pairs.history[p];
-    if (!h.active || h.normal_force_prev_N <= 0) continue;
     const Vec3 l = s.P.x[pairs.j[p]] + H * pairs.image[p].cast<double>() - s.P.x[pairs.i[p]];
-    I.push_back(pairs.i[p]); J.push_back(pairs.j[p]);
+    I.push_back(s.P.id[pairs.i[p]]); J.push_back(s.P.id[pairs.j[p]]);
     branch.push_back(l); normal.push_back(l.normalized());
     fn.push_back(h.normal_force_prev_N);
     fvec.push_back(pairs.force_on_i[p]);
@@ -153,7 +172,7 @@ py::dict wall_contact_arrays(const Simulation& s) {
   for (size_t q = 0; q < wc.size(); ++q) {
     const auto& h = wc.history[q];
     if (!h.active || h.normal_force_prev_N <= 0) continue;
-    wall.push_back(wc.wall[q]); particle.push_back(wc.particle[q]);
+    wall.push_back(wc.wall[q]); particle.push_back(s.P.id[wc.particle[q]]);
     force.push_back(wc.force_on_particle[q]); ft.push_back(h.tangential_force);
     fn.push_back(h.normal_force_prev_N); sliding.push_back(h.sliding);
   }
@@ -237,6 +256,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("skin_fraction", &Options::skin_fraction)
       .def_readwrite("max_overlap_ratio", &Options::max_overlap_ratio)
       .def_readwrite("threads", &Options::threads)
+      .def_readwrite("reorder", &Options::reorder)
       .def_readwrite("refuse_unstable_damping", &Options::refuse_unstable_damping);
 
   py::class_<StrainComponent>(m, "StrainComponent")
@@ -294,17 +314,17 @@ PYBIND11_MODULE(_core, m) {
              }
              return py::make_tuple(r.steps, to_string(r.stop));
            }, py::arg("n_steps"), "Advance n steps (or until a stop rule); returns (steps, stop_reason).")
-      .def_property("positions_m", [](const Simulation& s) { return from_vec3(s.P.x); },
-                    [](Simulation& s, const Array& a) { set_vec3(s.P.x, a, "positions_m"); s.rebuild_neighbors(); })
-      .def_property("velocities_m_per_s", [](const Simulation& s) { return from_vec3(s.P.v); },
-                    [](Simulation& s, const Array& a) { set_vec3(s.P.v, a, "velocities_m_per_s"); },
+      .def_property("positions_m", [](const Simulation& s) { return from_vec3(to_user(s, s.P.x)); },
+                    [](Simulation& s, const Array& a) { set_user_vec3(s, s.P.x, a, "positions_m"); s.rebuild_neighbors(); })
+      .def_property("velocities_m_per_s", [](const Simulation& s) { return from_vec3(to_user(s, s.P.v)); },
+                    [](Simulation& s, const Array& a) { set_user_vec3(s, s.P.v, a, "velocities_m_per_s"); },
                     "Fluctuating velocity v - L x (m/s), at the half step.")
-      .def_property("spins_rad_per_s", [](const Simulation& s) { return from_vec3(s.P.w); },
-                    [](Simulation& s, const Array& a) { set_vec3(s.P.w, a, "spins_rad_per_s"); })
-      .def_property_readonly("forces_N", [](const Simulation& s) { return from_vec3(s.P.force); })
-      .def_property_readonly("torques_Nm", [](const Simulation& s) { return from_vec3(s.P.torque); })
-      .def_property_readonly("radii_m", [](const Simulation& s) { return s.P.radius_m; })
-      .def_property_readonly("masses_kg", [](const Simulation& s) { return s.P.mass_kg; })
+      .def_property("spins_rad_per_s", [](const Simulation& s) { return from_vec3(to_user(s, s.P.w)); },
+                    [](Simulation& s, const Array& a) { set_user_vec3(s, s.P.w, a, "spins_rad_per_s"); })
+      .def_property_readonly("forces_N", [](const Simulation& s) { return from_vec3(to_user(s, s.P.force)); })
+      .def_property_readonly("torques_Nm", [](const Simulation& s) { return from_vec3(to_user(s, s.P.torque)); })
+      .def_property_readonly("radii_m", [](const Simulation& s) { return to_user(s, s.P.radius_m); })
+      .def_property_readonly("masses_kg", [](const Simulation& s) { return to_user(s, s.P.mass_kg); })
       .def_property_readonly("cell_H_m", [](const Simulation& s) { return s.cell.H(); })
       .def_property_readonly("velocity_gradient_per_s", [](const Simulation& s) { return s.cell.velocity_gradient(); })
       .def_property_readonly("step_map", [](const Simulation& s) { return s.cell.step_map(); })
@@ -427,7 +447,7 @@ PYBIND11_MODULE(_core, m) {
         d["rolling_limit_fraction"] = c.rolling_limit_fraction; d["fabric"] = c.fabric;
         d["mean_overlap_ratio"] = c.mean_overlap_ratio; d["max_overlap_ratio"] = c.max_overlap_ratio;
         d["mean_normal_force_N"] = c.mean_normal_force_N;
-        d["contacts_per_particle"] = c.contacts_per_particle;
+        d["contacts_per_particle"] = to_user(s, c.contacts_per_particle);
         return d;
       })
       .def("contacts", &contact_arrays, "Force-carrying contacts as arrays (forces on particle i).")
@@ -452,7 +472,7 @@ PYBIND11_MODULE(_core, m) {
         d["strain"] = s.accumulator.strain;
         return d;
       }, "Accumulated equivalent strain (Eq. 4.18), W = int sigma':d eps (Pa), small-strain sum; compression-positive.")
-      .def("centroid_distances_m", [](const Simulation& s) { return centroid_distances(s); },
+      .def("centroid_distances_m", [](const Simulation& s) { return to_user(s, centroid_distances(s)); },
            "|P - O| per particle, O the centroid of its periodic radical Voronoi cell (Voro++).")
       .def_property_readonly("bytes", &Simulation::bytes);
 }

@@ -107,10 +107,13 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
           return g;
         });
         add_energy<ENERGY>(sums, r);
+        // Only a contact that just opened has results to clear: an inactive pair's are zero
+        // already (cleared when it opened, or zero from the rebuild), and not writing them
+        // saves the memory traffic of the ~40 % of Verlet pairs that do not touch.
+        pairs.force_on_i[p].setZero();
+        pairs.torque_on_i[p].setZero();
+        pairs.torque_on_j[p].setZero();
       }
-      pairs.force_on_i[p].setZero();
-      pairs.torque_on_i[p].setZero();
-      pairs.torque_on_j[p].setZero();
       continue;
     }
 
@@ -147,8 +150,10 @@ StepSums pair_forces(const Particles& P, PairList& pairs, const PeriodicCell& ce
   const long m = static_cast<long>(pairs.size());
   const long chunks = (m + kChunk - 1) / kChunk;
   std::vector<StepSums> partial(chunks);
-  // Dynamic: a thread that was descheduled on a shared machine leaves its chunks to the other.
-#pragma omp parallel for schedule(dynamic, 1)
+  // Static: each thread takes the same pairs every step, so their history stays in its cache.
+  // Dynamic scheduling moved about half of it between the cores every step (2 threads: 0.85x
+  // of 1 thread, against 1.0x static, the same run; docs/performance.md).
+#pragma omp parallel for schedule(static)
   for (long c = 0; c < chunks; ++c) {
     StepSums local;  // accumulated in the thread's own memory: no false sharing
     pair_chunk<ROLLING, TWIST, ENERGY>(P, pairs, cell, mat, dt, max_overlap_ratio, c * kChunk,

@@ -98,7 +98,7 @@ void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, PairLis
           const int bin = (k[2] * nb[1] + k[1]) * nb[0] + k[0];
           for (int m = start[bin]; m < start[bin + 1]; ++m) {
             const int jp = members[m];
-            if (jp <= ip) continue;
+            if (P.id[jp] <= P.id[ip]) continue;  // each pair once, i the lower id
             const Vec3 l = P.x[jp] + shift_m - P.x[ip];
             const double reach = P.radius_m[ip] + P.radius_m[jp] + skin;
             if (l.squaredNorm() < reach * reach) out.emplace_back(jp, img);
@@ -135,7 +135,7 @@ void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, PairLis
     if (old < pairs.size() && pairs.i[old] == next.i[p] && pairs.j[old] == next.j[p] && old < pairs.force_on_i.size())
       next.force_on_i[p] = pairs.force_on_i[old];
   }
-  build_gather_lists(next, n);
+  build_gather_lists(next, P.id);
   pairs = std::move(next);
   x_at_build = P.x;
   H_at_build_inv = cell.affine_frame_inv();
@@ -143,7 +143,8 @@ void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, PairLis
   ++rebuilds;
 }
 
-void build_gather_lists(PairList& pairs, size_t n) {
+void build_gather_lists(PairList& pairs, const std::vector<int>& id) {
+  const size_t n = id.size();
   const size_t m = pairs.size();
   pairs.gather_offset.assign(n + 1, 0);
   for (size_t p = 0; p < m; ++p) { ++pairs.gather_offset[pairs.i[p] + 1]; ++pairs.gather_offset[pairs.j[p] + 1]; }
@@ -153,6 +154,16 @@ void build_gather_lists(PairList& pairs, size_t n) {
   for (size_t p = 0; p < m; ++p) {
     pairs.gather_entry[fill[pairs.i[p]]++] = static_cast<int>(2 * p);
     pairs.gather_entry[fill[pairs.j[p]]++] = static_cast<int>(2 * p + 1);
+  }
+  // Each particle's entries by its partner's id: the order in which its force is summed is
+  // then independent of the slot order. (In id-ordered slots this is already the order, as
+  // the pairs are sorted by (i, j) and i < j.)
+  auto partner = [&](int e) { return id[(e & 1) ? pairs.i[e >> 1] : pairs.j[e >> 1]]; };
+  for (size_t q = 0; q < n; ++q) {
+    int* b = pairs.gather_entry.data() + pairs.gather_offset[q];
+    int* e = pairs.gather_entry.data() + pairs.gather_offset[q + 1];
+    for (int* a = b + 1; a < e; ++a)  // insertion sort: a dozen entries, mostly in order
+      for (int* c = a; c > b && partner(c[-1]) > partner(c[0]); --c) std::swap(c[-1], c[0]);
   }
 }
 

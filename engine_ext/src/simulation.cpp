@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "engine_ext/measures.hpp"
+#include "engine_ext/reorder.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -46,6 +47,8 @@ Simulation::Simulation(const std::vector<Vec3>& x, const std::vector<double>& ra
   P.w.assign(n, Vec3::Zero());
   P.force.assign(n, Vec3::Zero());
   P.torque.assign(n, Vec3::Zero());
+  P.id.resize(n);
+  for (size_t p = 0; p < n; ++p) P.id[p] = static_cast<int>(p);
   set_material(material);  // masses, damping ratio
   const double rmax = max_radius_m();
   neighbors.skin_m = options.skin_fraction * 2 * rmax;
@@ -269,10 +272,11 @@ double Simulation::volume_m3() const {
 void Simulation::rebuild_neighbors() {
   cell.flip();
   wrap_positions(cell, P.x);
+  if (options.reorder) permute_particles(morton_order(cell, P), P, pairs, wall_contacts);
   neighbors.build(cell, P, pairs);
   mix_pairs(pairs, P, material, damping_ratio);
   if (!walls.empty()) {
-    build_wall_contacts(walls, cell, P.x, P.radius_m, neighbors.skin_m, wall_contacts);
+    build_wall_contacts(walls, cell, P.x, P.radius_m, P.id, neighbors.skin_m, wall_contacts);
     for (auto& w : walls) w.point_at_build_m = w.wall.point_m;
   }
 }
@@ -290,9 +294,9 @@ void Simulation::step() {
         << last_sums.max_overlap_ratio << " exceeds max_overlap_ratio = " << options.max_overlap_ratio;
     const ContactRef& c = last_sums.worst;
     if (c.kind == ContactRef::Kind::pair)
-      msg << " between particles " << pairs.i[c.index] << " and " << pairs.j[c.index];
+      msg << " between particles " << P.id[pairs.i[c.index]] << " and " << P.id[pairs.j[c.index]];
     else if (c.kind == ContactRef::Kind::wall)
-      msg << " between particle " << wall_contacts.particle[c.index] << " and " << wall_name(wall_contacts.wall[c.index]);
+      msg << " between particle " << P.id[wall_contacts.particle[c.index]] << " and " << wall_name(wall_contacts.wall[c.index]);
     msg << ". The timestep (" << dt_s << " s) may be too large for the stiffness, or the loading too fast.";
     throw InstabilityError(msg.str());
   }
@@ -333,7 +337,7 @@ void Simulation::step() {
   ++step_count;
   if (is.first_nonfinite >= 0) {
     std::ostringstream msg;
-    msg << "unstable at step " << step_count << " (t = " << time_s << " s): particle " << is.first_nonfinite
+    msg << "unstable at step " << step_count << " (t = " << time_s << " s): particle " << P.id[is.first_nonfinite]
         << " has a non-finite position, velocity or spin";
     throw InstabilityError(msg.str());
   }
@@ -363,7 +367,7 @@ RunResult Simulation::run(long n_steps) {
 
 size_t Simulation::bytes() const {
   const size_t n = P.size();
-  size_t b = n * (5 * sizeof(double) + 6 * sizeof(Vec3));
+  size_t b = n * (5 * sizeof(double) + 6 * sizeof(Vec3) + sizeof(int));
   b += pairs.bytes() + neighbors.bytes();
   b += wall_contacts.size() * (2 * sizeof(int) + sizeof(ContactHistory) + sizeof(Vec3));
   return b;

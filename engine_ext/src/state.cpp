@@ -238,6 +238,11 @@ StateMap save_state(const Simulation& s) {
   put(m, "spins_rad_per_s", s.P.w);
   put(m, "forces_N", s.P.force);
   put(m, "torques_Nm", s.P.torque);
+  // The particle arrays are in slot order; particle_id names the particle in each slot. It is
+  // written only when the slots are permuted (Options::reorder), so other maps are unchanged.
+  bool identity = true;
+  for (size_t k = 0; k < s.P.id.size(); ++k) identity = identity && s.P.id[k] == static_cast<int>(k);
+  if (!identity) put_int_rows(m, "particle_id", 0, std::vector<std::int64_t>(s.P.id.begin(), s.P.id.end()));
   put(m, "cell_H_m", s.cell.H());
   put(m, "cell_H_inv", s.cell.H_inv());
   put(m, "step_map", s.cell.step_map());
@@ -338,6 +343,30 @@ void load_state(Simulation& s, const StateMap& state) {
   const long n = static_cast<long>(s.P.size());
   // Everything is read into these first; the Simulation changes only at the end.
   Particles P = s.P;
+  {  // the slot order of the map (identity if it has none): the particles' own arrays follow it
+    std::vector<int> id(n);
+    if (R.has("particle_id")) {
+      const auto ids = R.ints("particle_id", {n});
+      std::vector<char> seen(n, 0);
+      for (long k = 0; k < n; ++k) {
+        if (ids[k] < 0 || ids[k] >= n || seen[ids[k]])
+          throw InputError("set_state: particle_id is not a permutation of 0.." + std::to_string(n - 1));
+        seen[ids[k]] = 1;
+        id[k] = static_cast<int>(ids[k]);
+      }
+    } else {
+      for (long k = 0; k < n; ++k) id[k] = static_cast<int>(k);
+    }
+    std::vector<int> slot_of_id(n);
+    for (long k = 0; k < n; ++k) slot_of_id[s.P.id[k]] = static_cast<int>(k);
+    for (long k = 0; k < n; ++k) {
+      const int from = slot_of_id[id[k]];
+      P.radius_m[k] = s.P.radius_m[from]; P.mass_kg[k] = s.P.mass_kg[from];
+      P.inertia_kg_m2[k] = s.P.inertia_kg_m2[from];
+      P.inv_mass[k] = s.P.inv_mass[from]; P.inv_inertia[k] = s.P.inv_inertia[from];
+    }
+    P.id = std::move(id);
+  }
   P.x = R.vec3s("positions_m", n);
   P.v = R.vec3s("velocities_m_per_s", n);
   P.w = R.vec3s("spins_rad_per_s", n);
@@ -433,7 +462,7 @@ void load_state(Simulation& s, const StateMap& state) {
   pr.force_on_i = R.vec3s("pair_force_on_i_N", m);
   pr.torque_on_i = R.vec3s("pair_torque_on_i_Nm", m);
   pr.torque_on_j = R.vec3s("pair_torque_on_j_Nm", m);
-  build_gather_lists(pr, P.size());
+  build_gather_lists(pr, P.id);
   const auto x_build = R.vec3s("x_at_build_m", n);
   const Mat3 H_build_inv = R.mat3("H_at_build_inv");
   const long rebuilds = R.i("neighbor_rebuilds");

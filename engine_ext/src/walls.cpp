@@ -134,13 +134,17 @@ bool wall_contact_geometry(const WallState& ws, const WallPlacement& at, const P
 }
 
 void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell& cell, const std::vector<Vec3>& x,
-                         const std::vector<double>& radii, double skin_m, WallContactList& list) {
+                         const std::vector<double>& radii, const std::vector<int>& id, double skin_m,
+                         WallContactList& list) {
   WallContactList next;
+  std::vector<int> slot_of_id(id.size());
+  for (size_t p = 0; p < id.size(); ++p) slot_of_id[id[p]] = static_cast<int>(p);
   size_t old = 0;
   for (size_t k = 0; k < walls.size(); ++k) {
     const Wall& w = walls[k].wall;
     const WallPlacement at = wall_placement(walls[k], cell);
-    for (size_t p = 0; p < x.size(); ++p) {
+    for (size_t pid = 0; pid < x.size(); ++pid) {  // in id order, so the list's sums are too
+      const size_t p = static_cast<size_t>(slot_of_id[pid]);
       const double r = radii[p];
       bool candidate;
       if (w.shape == WallShape::cylinder) {  // radially within reach of either face, at any height (it moves
@@ -153,7 +157,7 @@ void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell
       next.wall.push_back(static_cast<int>(k));
       next.particle.push_back(static_cast<int>(p));
       while (old < list.size() && (list.wall[old] < static_cast<int>(k) ||
-                                   (list.wall[old] == static_cast<int>(k) && list.particle[old] < static_cast<int>(p))))
+                                   (list.wall[old] == static_cast<int>(k) && id[list.particle[old]] < static_cast<int>(pid))))
         ++old;
       const bool same = old < list.size() && list.wall[old] == static_cast<int>(k) &&
                         list.particle[old] == static_cast<int>(p);

@@ -97,7 +97,7 @@ def save_simulation(sim, path, camp: Campaign, procedure: str = PROCEDURE, param
     """Write sim to a dem-specimen file (+ the exact engine-state sidecar if with_state); its walls
     as axis-aligned planes (specimen_walls), its periodicity as it is."""
     path = Path(path)
-    state = sim.get_state()
+    state = state_io.in_particle_order(sim.get_state())  # the file's particle order is the user's
     prov_extra = {}
     if with_state:
         sp = state_path_for(path)

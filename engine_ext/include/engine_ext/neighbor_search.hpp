@@ -49,8 +49,8 @@ struct NeighborSearch {
   size_t bytes() const { return x_at_build.capacity() * sizeof(Vec3); }
 };
 
-// (Re)builds the per-particle gather lists of a pair list.
-void build_gather_lists(PairList& pairs, size_t n_particles);
+// (Re)builds the per-particle gather lists of a pair list (id: the particles' ids by slot).
+void build_gather_lists(PairList& pairs, const std::vector<int>& id);
 
 // Wraps positions into the cell along periodic axes (fractional coordinates in [0, 1)).
 void wrap_positions(const PeriodicCell& cell, std::vector<Vec3>& x);

@@ -32,6 +32,11 @@ struct Options {
   double skin_fraction = 0.15;    // Verlet skin, in units of the largest diameter
   double max_overlap_ratio = 0.2; // s_n/d above this stops the run as unstable
   int threads = 1;
+  // Keep the particle arrays in spatial (Morton) order, renewed at each neighbour rebuild:
+  // fewer cache misses at large N and less traffic between threads. Forces, torques and the
+  // motion are bitwise the same as without it; sums over contacts (stress, energy) differ
+  // by round-off, as their order follows the slots.
+  bool reorder = false;
   // Refuse a dt at which the explicit dashpot is unstable (see min_stable_steps_per_cycle).
   // Off only for the verification suite, which measures those limits on purpose.
   bool refuse_unstable_damping = true;
@@ -43,6 +48,10 @@ struct Particles {
   std::vector<Vec3> v;      // fluctuating velocity v - L x, m/s (at t - dt/2)
   std::vector<Vec3> w;      // angular velocity, rad/s (at t - dt/2)
   std::vector<Vec3> force, torque;
+  // The user's index of the particle in each slot (the order it was given in). Slots may be
+  // permuted for memory locality (Options::reorder); pair orientation, gather order and the
+  // wall contact list follow id, so per-particle forces do not depend on the slot order.
+  std::vector<int> id;
   size_t size() const { return radius_m.size(); }
 };
 

@@ -111,9 +111,10 @@ double wall_overlap_m(const Wall& w, const WallPlacement& at, const Vec3& x, dou
 Vec3 wall_contact_arm_m(const Wall& w, const WallPlacement& at, const Vec3& x, double r);
 
 // Candidates within r + skin of each wall (cylinders: radially, whatever the height), history
-// carried from `old`.
+// carried from `old`; the list is in (wall, particle id) order.
 void build_wall_contacts(const std::vector<WallState>& walls, const PeriodicCell& cell, const std::vector<Vec3>& x,
-                         const std::vector<double>& radii, double skin_m, WallContactList& list);
+                         const std::vector<double>& radii, const std::vector<int>& id, double skin_m,
+                         WallContactList& list);
 
 // Upper bound of how far any point of wall w has moved towards or away from particles since the
 // last rebuild (cell faces: from the cell columns then and now).

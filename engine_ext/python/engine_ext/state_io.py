@@ -39,6 +39,39 @@ class StateFileError(ValueError):
     """An engine-state file is missing, unreadable, corrupted or not the one expected."""
 
 
+_PARTICLE_KEYS = ("positions_m", "velocities_m_per_s", "spins_rad_per_s", "forces_N", "torques_Nm", "x_at_build_m")
+_PAIR_KEYS = ("pair_ij", "pair_image", "pair_flags", "pair_scalars", "pair_tangential_force_N",
+              "pair_rolling_moment_Nm", "pair_force_on_i_N", "pair_torque_on_i_Nm", "pair_torque_on_j_Nm")
+
+
+def in_particle_order(state: dict) -> dict:
+    """The same physical state with its particles in the user's order (particle id = slot).
+
+    A Simulation run with options(reorder=True) keeps its particles in spatial order and its
+    get_state() names the particle of each slot in ``particle_id``; this maps every
+    per-particle array and every particle index back to the user's order (pairs sorted by
+    (i, j), wall contacts stay in (wall, particle) order). set_state accepts either form, and
+    the motion from both is bitwise the same. A state without ``particle_id`` is returned as is."""
+    if "particle_id" not in state:
+        return state
+    pid = np.asarray(state["particle_id"], dtype=np.int64)
+    out = {k: v for k, v in state.items() if k != "particle_id"}
+    for k in _PARTICLE_KEYS:
+        a = np.asarray(state[k])
+        b = np.empty_like(a)
+        b[pid] = a
+        out[k] = b
+    ij = pid[np.asarray(state["pair_ij"], dtype=np.int64).reshape(-1, 2)]
+    order = np.lexsort((ij[:, 1], ij[:, 0]))
+    for k in _PAIR_KEYS:
+        out[k] = (ij if k == "pair_ij" else np.asarray(state[k]))[order]
+    if "wall_contact_ids" in state:
+        w = np.array(state["wall_contact_ids"], dtype=np.int64).reshape(-1, 2)
+        w[:, 1] = pid[w[:, 1]]
+        out["wall_contact_ids"] = w
+    return out
+
+
 def to_arrays(state: dict) -> Tuple[Dict[str, np.ndarray], Dict[str, str]]:
     """(arrays, kinds): each entry as a numpy array, and the Python kind to restore it as."""
     arrays, kinds = {}, {}

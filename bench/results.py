@@ -1,0 +1,98 @@
+"""bench/RESULTS.md from one bench run's figures (bench/out/bench.json)."""
+from __future__ import annotations
+
+
+def _m(v):
+    return f"{v / 1e6:.2f} M" if isinstance(v, (int, float)) else "n/a"
+
+
+def _all(vals):
+    return ", ".join(f"{v / 1e6:.2f}" for v in vals)
+
+
+def _target(ok):
+    return "met" if ok else "**not met**"
+
+
+def write_results(o, a, path):
+    cmd = "/usr/bin/python3 -m bench" + (" --quick" if a.quick else "") + (" --no-yade" if a.no_yade else "") + \
+        (" --no-peers" if a.no_peers else "")
+    lines = [
+        "# Benchmark results", "",
+        f"Command: `{cmd}` (from the repository root, after `bash scripts/setup.sh`). Every figure below "
+        "comes from that one run; ratios are within the run. All figures: bench/out/bench.json.", "",
+        f"Machine: {o['machine']['cpu']}, {o['machine']['cores']} cores; {o['machine']['platform']}. "
+        "A shared virtual machine: the same run can differ by 20 % from one minute to the next, so "
+        "1- and 2-thread runs alternate and medians are reported.", "",
+        f"Specimen: {o['n_particles']} equal spheres, d = 1.8 mm, E = 1e9 Pa, mu = 0.5, mu_r = 0.3, K0-consolidated "
+        f"by engine_ext (e = {o['e']:.4f}). Load: constant-volume cyclic simple shear "
+        f"gamma_xy = {o['gamma0']*100:.0f} % sin(2 pi {o['frequency_hz']:.0f} Hz t), dt = {o['dt_s']:.4e} s "
+        f"(Eq. 3.23, N = 15) on every engine, {o['steps']} timed steps after 200 of warm-up.", "",
+        "| engine | cores | particle-steps/s |", "|---|---|---|",
+        f"| engine_ext (thesis law, rolling and twisting, reordered) | 1 thread | {_m(o['ext_pps_1t'])} "
+        f"(median; all: {_all(o['ext_pps_1t_all'])}) |",
+        f"| engine_ext | 2 threads, one process | {_m(o['ext_pps_2t'])} (median; all: {_all(o['ext_pps_2t_all'])}) |",
+        f"| engine_ext | 1 process of 1 thread | {_m(o['ext_jobs_pps_1'])} (all: {_all(o['ext_jobs_pps_1_all'])}) |",
+        f"| engine_ext | 2 processes of 1 thread, side by side (sum) | {_m(o['ext_jobs_pps_2'])} "
+        f"(all: {_all(o['ext_jobs_pps_2_all'])}) |",
+        f"| engine_ext, rolling slot off | 1 thread | {_m(o['ext_pps_1t_rolling_off'])} |",
+        f"| engine_ext, creation order (no reordering) | 1 thread | {_m(o['ext_pps_1t_no_reorder'])} |",
+        f"| LAMMPS (Debian 20220106) pair_style granular | 1 MPI rank | {_m(o.get('lammps_pps_1t'))} |",
+        f"| LAMMPS pair_style granular | 2 MPI ranks | {_m(o.get('lammps_pps_2t'))} |",
+        f"| LIGGGHTS 3.8 pair_style gran | 1 MPI rank | {_m(o.get('liggghts_pps_1t'))} |",
+        f"| YADE 2023.02a CohFrictMat | 1 thread | {_m(o.get('yade_pps_1t'))} |",
+        f"| YADE 2023.02a CohFrictMat | 2 threads | {_m(o.get('yade_pps_2t'))} |", "",
+        "## Against the targets", "",
+    ]
+    if "ratio_ext_over_lammps_1t" in o:
+        r1 = o["ratio_ext_over_lammps_1t"]
+        lines.append(f"- engine_ext / LAMMPS, one core: **{r1:.2f}x** (target >= 2x: {_target(r1 >= 2)}); "
+                     f"two cores (engine_ext's faster design against 2 ranks): {o['ratio_ext_over_lammps_2t']:.2f}x.")
+    if "liggghts_pps_1t" in o:
+        lines.append(f"- engine_ext / LIGGGHTS, one core: {o['ext_pps_1t'] / o['liggghts_pps_1t']:.2f}x "
+                     "(LIGGGHTS runs a lighter law: no twisting resistance, pure rather than simple shear; below).")
+    if "ratio_ext_over_yade_1t" in o:
+        r = o["ratio_ext_over_yade_1t"]
+        lines.append(f"- engine_ext / YADE, one thread: **{r:.1f}x** (target >= 10x: {_target(r >= 10)}); "
+                     f"two threads: {o['ratio_ext_over_yade_2t']:.1f}x.")
+    ts, js = o["thread_speedup_ext"], o["jobs_speedup_ext"]
+    lines += [
+        f"- Two threads in one process / one thread (medians): **{ts:.2f}x** (target >= 1.7x: {_target(ts >= 1.7)}).",
+        f"- Two 1-thread processes side by side / one alone (the process-per-job design of the campaign tables, "
+        f"yade-batch `-j 2`): **{js:.2f}x** (target >= 1.9x: {_target(js >= 1.9)}).",
+        f"- Memory: **{o['ext_bytes_per_particle']:.0f} bytes per particle** (target <= 600: "
+        f"{_target(o['ext_bytes_per_particle'] <= 600)}).",
+        f"- Cost against N (1 thread, reordered, periodic replicas {o['scaling'][0]['n']} ... {o['largest_n']}): "
+        f"exponent **{o['scaling_exponent']:.3f}** (target 1.00 +- 0.05: {_target(abs(o['scaling_exponent'] - 1) <= 0.05)}).",
+        f"- Reordering: {o['reorder_gain_2k']:.2f}x at {o['n_particles']} particles, "
+        f"{o['reorder_gain_largest']:.2f}x at {o['largest_n']} (1 thread, against creation order).",
+        f"- Time per force-carrying contact and step (1 thread): **{o['ext_ns_per_contact_step']:.0f} ns**.",
+        f"- One reference campaign-1 path (16,672 particles, 5 Hz, 70 cycles = {o['reference_path_steps']/1e6:.0f} M "
+        f"steps at this dt), at the measured {o['reference_path_pps']/1e6:.2f} M particle-steps/s "
+        f"(N = {o['reference_path_pps_at_n']}, 1 thread): **{o['reference_path_wall_h']:.0f} h** per path "
+        "and core; with one path per core, two paths in that time.", "",
+        "## Cost against N", "",
+        "| N | M particle-steps/s | ns per contact-step | bytes/particle |", "|---|---|---|---|"]
+    lines += [f"| {s['n']} | {s['pps']/1e6:.2f} | {s['ns_per_contact_step']:.0f} | {s['bytes_per_particle']:.0f} |"
+              for s in o["scaling"]]
+    lines += ["", f"At N = {o['largest_n']} without reordering: {o['largest_pps_no_reorder']/1e6:.2f} M.", ""]
+    for peer, key in (("LAMMPS", "lammps_run_1t"), ("LIGGGHTS", "liggghts_run_1t")):
+        run = o.get(key)
+        if not run:
+            err = o.get(key.replace("run", "error"))
+            if err:
+                lines += [f"{peer}: not run ({err}).", ""]
+            continue
+        col = peer.lower()
+        lines += [f"## {peer}'s law against the thesis's, term by term", "",
+                  f"Deck: `{run['deck']}` (written by studies/peers/{col}.py). Stress after the run, kPa "
+                  f"(compression-positive): sigma_xx {run['stress_kPa'][0][0]:.2f}, sigma_zz "
+                  f"{run['stress_kPa'][2][2]:.2f}, sigma_xy {run['stress_kPa'][0][1]:.3f}; engine_ext: sigma_xx "
+                  f"{o['ext_run_1t']['stress_kPa'][0][0]:.2f}, sigma_zz {o['ext_run_1t']['stress_kPa'][2][2]:.2f}, "
+                  f"sigma_xy {o['ext_run_1t']['stress_kPa'][0][1]:.3f}.", "",
+                  f"| term | thesis / engine_ext | {peer} |", "|---|---|---|"]
+        lines += [f"| {d['term']} | {d['thesis']} | {d[col]} |" for d in run["law_differences"]]
+        lines.append("")
+    lines += ["Where the time goes, and why two threads in one process pay less than two processes: "
+              "docs/performance.md.", ""]
+    path.write_text("\n".join(lines))
