@@ -140,15 +140,15 @@ def main(argv=None):
     # This shared machine is noisy: 1- and 2-thread runs alternate `repeat` times and the
     # medians are reported, with every value kept in the JSON.
     print(f"[bench] engine_ext, rolling on, 1 and 2 threads, {a.repeat} alternating repeats ...", flush=True)
-    runs1, runs2, jobs1, jobs2 = [], [], [], []
-    for _ in range(a.repeat):
+    runs1, runs2, runs_off, runs_plain, jobs1, jobs2 = [], [], [], [], [], []
+    for _ in range(a.repeat):  # every variant once per repeat, so that the noise falls on all alike
         runs1.append(engine_run(x, r, H, steps, 1))
         runs2.append(engine_run(x, r, H, steps, 2))
+        runs_off.append(engine_run(x, r, H, steps, 1, rolling=False))
+        runs_plain.append(engine_run(x, r, H, steps, 1, reorder=False))
         jobs1.append(process_jobs(pack_path, steps, 1)[0])  # the process-per-job design: 1 job, then 2 at once
         jobs2.append(sum(process_jobs(pack_path, steps, 2)))
-    e1, e2 = median(runs1), median(runs2)
-    e1_off = engine_run(x, r, H, steps, 1, rolling=False)
-    e1_noreorder = engine_run(x, r, H, steps, 1, reorder=False)
+    e1, e2, e1_off, e1_noreorder = median(runs1), median(runs2), median(runs_off), median(runs_plain)
     out.update(ext_pps_1t=e1["pps"], ext_pps_2t=e2["pps"], ext_pps_1t_rolling_off=e1_off["pps"],
                ext_pps_1t_no_reorder=e1_noreorder["pps"],
                ext_bytes_per_particle=e1["bytes_per_particle"], ext_ns_per_contact_step=e1["ns_per_contact_step"],

@@ -35,8 +35,8 @@ def write_results(o, a, path):
         f"| engine_ext | 1 process of 1 thread | {_m(o['ext_jobs_pps_1'])} (all: {_all(o['ext_jobs_pps_1_all'])}) |",
         f"| engine_ext | 2 processes of 1 thread, side by side (sum) | {_m(o['ext_jobs_pps_2'])} "
         f"(all: {_all(o['ext_jobs_pps_2_all'])}) |",
-        f"| engine_ext, rolling slot off | 1 thread | {_m(o['ext_pps_1t_rolling_off'])} |",
-        f"| engine_ext, creation order (no reordering) | 1 thread | {_m(o['ext_pps_1t_no_reorder'])} |",
+        f"| engine_ext, rolling slot off | 1 thread | {_m(o['ext_pps_1t_rolling_off'])} (median) |",
+        f"| engine_ext, creation order (no reordering) | 1 thread | {_m(o['ext_pps_1t_no_reorder'])} (median) |",
         f"| LAMMPS (Debian 20220106) pair_style granular | 1 MPI rank | {_m(o.get('lammps_pps_1t'))} |",
         f"| LAMMPS pair_style granular | 2 MPI ranks | {_m(o.get('lammps_pps_2t'))} |",
         f"| LIGGGHTS 3.8 pair_style gran | 1 MPI rank | {_m(o.get('liggghts_pps_1t'))} |",
@@ -64,8 +64,8 @@ def write_results(o, a, path):
         f"{_target(o['ext_bytes_per_particle'] <= 600)}).",
         f"- Cost against N (1 thread, reordered, periodic replicas {o['scaling'][0]['n']} ... {o['largest_n']}): "
         f"exponent **{o['scaling_exponent']:.3f}** (target 1.00 +- 0.05: {_target(abs(o['scaling_exponent'] - 1) <= 0.05)}).",
-        f"- Reordering: {o['reorder_gain_2k']:.2f}x at {o['n_particles']} particles, "
-        f"{o['reorder_gain_largest']:.2f}x at {o['largest_n']} (1 thread, against creation order).",
+        f"- Reordering: {o['reorder_gain_2k']:.2f}x at {o['n_particles']} particles (medians), "
+        f"{o['reorder_gain_largest']:.2f}x at {o['largest_n']} (single runs, 1 thread, against creation order).",
         f"- Time per force-carrying contact and step (1 thread): **{o['ext_ns_per_contact_step']:.0f} ns**.",
         f"- One reference campaign-1 path (16,672 particles, 5 Hz, 70 cycles = {o['reference_path_steps']/1e6:.0f} M "
         f"steps at this dt), at the measured {o['reference_path_pps']/1e6:.2f} M particle-steps/s "

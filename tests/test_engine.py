@@ -350,3 +350,18 @@ def test_strong_damping_at_coarse_steps_is_refused():
     with pytest.raises(ValueError, match=r"steps_per_cycle_N = 5.0.* needs N > 6.2"):
         ee.simulation(x, [1e-3], np.eye(3) * 0.01, material=mat, steps_per_cycle_N=5.0)
     ee.simulation(x, [1e-3], np.eye(3) * 0.01, material=mat, steps_per_cycle_N=6.5)
+
+
+def test_phase_times_add_up_to_no_more_than_the_run(dense500):
+    """phase_times_s: every phase >= 0, the pair phase > 0, and their sum no more than the wall
+    time of the run that produced them (they are laps of one steady clock)."""
+    import time
+    sim = _sim(dense500)
+    sim.set_strain_path(ee.strain_path(frequency_hz=20.0, ramp_cycles=0.0, gxy=0.01))
+    t0 = time.perf_counter()
+    sim.run(500)
+    wall = time.perf_counter() - t0
+    t = sim.phase_times_s()
+    assert set(t) == {"pairs", "gather", "walls", "control", "integrate", "rebuild"}
+    assert all(v >= 0.0 for v in t.values()) and t["pairs"] > 0.0 and t["walls"] == 0.0
+    assert sum(t.values()) <= wall

@@ -80,7 +80,7 @@ py::dict contact_arrays(const Simulation& s) {
     I.push_back(s.P.id[pairs.i[p]]); J.push_back(s.P.id[pairs.j[p]]);
     branch.push_back(l); normal.push_back(l.normalized());
     fn.push_back(h.normal_force_prev_N);
-    fvec.push_back(pairs.force_on_i[p]);
+    fvec.push_back(pairs.result[p].force_on_i);
     ft.push_back(h.tangential_force); mr.push_back(h.rolling_moment);
     overlap.push_back(s.P.radius_m[pairs.i[p]] + s.P.radius_m[pairs.j[p]] - l.norm());
     sliding.push_back(h.sliding); rolling.push_back(h.at_rolling_limit);
@@ -474,5 +474,13 @@ PYBIND11_MODULE(_core, m) {
       }, "Accumulated equivalent strain (Eq. 4.18), W = int sigma':d eps (Pa), small-strain sum; compression-positive.")
       .def("centroid_distances_m", [](const Simulation& s) { return to_user(s, centroid_distances(s)); },
            "|P - O| per particle, O the centroid of its periodic radical Voronoi cell (Voro++).")
-      .def_property_readonly("bytes", &Simulation::bytes);
+      .def_property_readonly("bytes", &Simulation::bytes)
+      .def("phase_times_s", [](const Simulation& s) {
+        const PhaseTimes& t = s.phase_times;
+        py::dict d;
+        d["pairs"] = t.pairs_s; d["gather"] = t.gather_s; d["walls"] = t.walls_s; d["control"] = t.control_s;
+        d["integrate"] = t.integrate_s; d["rebuild"] = t.rebuild_s;
+        return d;
+      }, "Wall time (s) spent in each phase of the steps run so far (pairs, gather, walls, control, "
+         "integrate, rebuild: the cell advance, the rebuild test and rebuilds).");
 }

@@ -91,7 +91,7 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
     const double rsum = ri + rj;
     const double d2 = l.squaredNorm();
     ContactHistory& h = pairs.history[p];
-    const Vec3 f_prev = pairs.force_on_i[p];
+    const Vec3 f_prev = pairs.result[p].force_on_i;
 
     if (d2 >= rsum * rsum) {  // not touching
       if (h.active) {
@@ -110,9 +110,7 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
         // Only a contact that just opened has results to clear: an inactive pair's are zero
         // already (cleared when it opened, or zero from the rebuild), and not writing them
         // saves the memory traffic of the ~40 % of Verlet pairs that do not touch.
-        pairs.force_on_i[p].setZero();
-        pairs.torque_on_i[p].setZero();
-        pairs.torque_on_j[p].setZero();
+        pairs.result[p] = PairList::Result();
       }
       continue;
     }
@@ -138,9 +136,10 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
         sums.worst = ContactRef{ContactRef::Kind::pair, p};
       }
     }
-    pairs.force_on_i[p] = r.force1;
-    pairs.torque_on_i[p] = r.torque1;
-    pairs.torque_on_j[p] = r.torque2;
+    PairList::Result& out = pairs.result[p];
+    out.force_on_i = r.force1;
+    out.torque_on_i = r.torque1;
+    out.torque_on_j = r.torque2;
   }
 }
 
@@ -257,8 +256,9 @@ void gather_forces(Particles& P, const PairList& pairs) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero();
     for (int e = off[q]; e < off[q + 1]; ++e) {
       const int p = ent[e] >> 1;
-      if (ent[e] & 1) { f -= pairs.force_on_i[p]; t += pairs.torque_on_j[p]; }
-      else { f += pairs.force_on_i[p]; t += pairs.torque_on_i[p]; }
+      const PairList::Result& r = pairs.result[p];
+      if (ent[e] & 1) { f -= r.force_on_i; t += r.torque_on_j; }
+      else { f += r.force_on_i; t += r.torque_on_i; }
     }
     P.force[q] = f;
     P.torque[q] = t;

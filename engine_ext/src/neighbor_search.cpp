@@ -9,7 +9,7 @@ namespace ee {
 
 size_t PairList::bytes() const {
   return i.capacity() * sizeof(int) * 2 + image.capacity() * sizeof(Image) + kn.capacity() * sizeof(double) * 2 +
-         history.capacity() * sizeof(ContactHistory) + force_on_i.capacity() * sizeof(Vec3) * 3 +
+         history.capacity() * sizeof(ContactHistory) + result.capacity() * sizeof(Result) +
          gather_offset.capacity() * sizeof(int) + gather_entry.capacity() * sizeof(int);
 }
 
@@ -126,14 +126,12 @@ void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, PairLis
     }
   // Previous-step forces follow their pairs (the energy bookkeeping uses them).
   const size_t m = next.size();
-  next.force_on_i.assign(m, Vec3::Zero());
-  next.torque_on_i.assign(m, Vec3::Zero());
-  next.torque_on_j.assign(m, Vec3::Zero());
+  next.result.assign(m, PairList::Result());
   old = 0;
   for (size_t p = 0; p < m; ++p) {
     while (old < pairs.size() && (pairs.i[old] < next.i[p] || (pairs.i[old] == next.i[p] && pairs.j[old] < next.j[p]))) ++old;
-    if (old < pairs.size() && pairs.i[old] == next.i[p] && pairs.j[old] == next.j[p] && old < pairs.force_on_i.size())
-      next.force_on_i[p] = pairs.force_on_i[old];
+    if (old < pairs.size() && pairs.i[old] == next.i[p] && pairs.j[old] == next.j[p] && old < pairs.result.size())
+      next.result[p].force_on_i = pairs.result[old].force_on_i;
   }
   build_gather_lists(next, P.id);
   pairs = std::move(next);

@@ -68,7 +68,7 @@ void permute_particles(const std::vector<int>& order, Particles& P, PairList& pa
   });
   permute_array(pairs.i, by); permute_array(pairs.j, by); permute_array(pairs.image, by); permute_array(pairs.history, by);
   permute_array(pairs.kn, by); permute_array(pairs.cn, by);
-  permute_array(pairs.force_on_i, by); permute_array(pairs.torque_on_i, by); permute_array(pairs.torque_on_j, by);
+  permute_array(pairs.result, by);
   pairs.gather_offset.clear();  // stale until the rebuild makes them again
   pairs.gather_entry.clear();
 

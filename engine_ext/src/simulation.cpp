@@ -1,6 +1,7 @@
 #include "engine_ext/simulation.hpp"
 
 #include <Eigen/LU>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
@@ -281,11 +282,26 @@ void Simulation::rebuild_neighbors() {
   }
 }
 
+namespace {
+using Clock = std::chrono::steady_clock;
+// Adds the time since `t` to `acc` and restarts `t`.
+inline void lap(Clock::time_point& t, double& acc) {
+  const Clock::time_point now = Clock::now();
+  acc += std::chrono::duration<double>(now - t).count();
+  t = now;
+}
+}  // namespace
+
 void Simulation::step() {
+  Clock::time_point t = Clock::now();
   last_sums = compute_pair_forces(P, pairs, cell, material, options, dt_prev_s);
+  lap(t, phase_times.pairs_s);
   gather_forces(P, pairs);
-  if (!walls.empty())
+  lap(t, phase_times.gather_s);
+  if (!walls.empty()) {
     last_sums.add(compute_wall_forces(P, walls, wall_contacts, cell, material, damping_ratio, options, dt_prev_s));
+    lap(t, phase_times.walls_s);
+  }
   const double V = volume_m3();
   stress_Pa = last_sums.stress_sum_Nm / V;
   if (last_sums.max_overlap_ratio > options.max_overlap_ratio) {
@@ -327,7 +343,9 @@ void Simulation::step() {
   accumulator.add_step(cell.step_map(), stress_Pa);
 
   const Mat3 F_since_build = cell.particle_map() * cell.affine_frame() * neighbors.H_at_build_inv;
+  lap(t, phase_times.control_s);
   const IntegrationSums is = integrate(P, cell, F_since_build, neighbors.x_at_build, options, dt_s);
+  lap(t, phase_times.integrate_s);
   cell.advance();
   for (auto& w : walls) advance_wall(w, time_s, dt_s);
   energy.gravity_work_J += is.gravity_work_J;
@@ -345,6 +363,7 @@ void Simulation::step() {
   for (const auto& w : walls)
     wall_drift = std::max(wall_drift, wall_drift_since_build_m(w, cell.H(), neighbors.cell_H_at_build));
   if (neighbors.needs_rebuild(cell, std::sqrt(is.max_fluct_disp2_m2), wall_drift)) rebuild_neighbors();
+  lap(t, phase_times.rebuild_s);  // with the cell advance and the rebuild test
 }
 
 RunResult Simulation::run(long n_steps) {

@@ -276,9 +276,13 @@ StateMap save_state(const Simulation& s) {
   m["pair_scalars"] = StateArray{false, {static_cast<long>(pr.size()), 4}, scal, {}};
   put(m, "pair_tangential_force_N", ft);
   put(m, "pair_rolling_moment_Nm", mr);
-  put(m, "pair_force_on_i_N", pr.force_on_i);
-  put(m, "pair_torque_on_i_Nm", pr.torque_on_i);
-  put(m, "pair_torque_on_j_Nm", pr.torque_on_j);
+  {
+    std::vector<Vec3> f, ti, tj;
+    for (const auto& r : pr.result) { f.push_back(r.force_on_i); ti.push_back(r.torque_on_i); tj.push_back(r.torque_on_j); }
+    put(m, "pair_force_on_i_N", f);
+    put(m, "pair_torque_on_i_Nm", ti);
+    put(m, "pair_torque_on_j_Nm", tj);
+  }
   // Neighbour-rebuild references.
   put(m, "x_at_build_m", s.neighbors.x_at_build);
   put(m, "H_at_build_inv", s.neighbors.H_at_build_inv);
@@ -459,9 +463,12 @@ void load_state(Simulation& s, const StateMap& state) {
     pr.kn.push_back(scal[4 * p + 2]);
     pr.cn.push_back(scal[4 * p + 3]);
   }
-  pr.force_on_i = R.vec3s("pair_force_on_i_N", m);
-  pr.torque_on_i = R.vec3s("pair_torque_on_i_Nm", m);
-  pr.torque_on_j = R.vec3s("pair_torque_on_j_Nm", m);
+  {
+    const auto f = R.vec3s("pair_force_on_i_N", m), ti = R.vec3s("pair_torque_on_i_Nm", m),
+               tj = R.vec3s("pair_torque_on_j_Nm", m);
+    pr.result.resize(m);
+    for (long p = 0; p < m; ++p) pr.result[p] = PairList::Result{f[p], ti[p], tj[p]};
+  }
   build_gather_lists(pr, P.id);
   const auto x_build = R.vec3s("x_at_build_m", n);
   const Mat3 H_build_inv = R.mat3("H_at_build_inv");

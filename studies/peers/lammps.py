@@ -50,6 +50,8 @@ LAW_DIFFERENCES = [
     ("twisting stiffness", "the twisting part of omega_rel in the same spring k_r",
      "twisting sds k_twist = R_eff^2 k_t (the same for equal spheres)"),
     ("integrator", "leapfrog with the fluctuating velocity, Eq. 3.23 dt", "velocity Verlet (fix nve/sphere), same dt"),
+    ("pair evaluation", "each pair once (half list), forces gathered per particle in a fixed order",
+     "newton on: each pair once, forces added to both atoms (ghosts reverse-communicated)"),
 ]
 
 
@@ -133,7 +135,7 @@ def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, ga
     out = [
         "# engine_ext bench peer: the thesis law mapped onto pair_style granular (studies/peers/lammps.py)",
         "units si", "atom_style sphere", "atom_modify map array", "boundary p p p",
-        "newton off", "comm_modify vel yes",
+        "newton on", "comm_modify vel yes",
         f"read_data {data_file}",
         f"neighbor {skin:.17g} bin", "neigh_modify delay 0 every 1 check yes",
         "pair_style granular",

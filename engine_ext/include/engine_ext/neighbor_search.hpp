@@ -19,8 +19,13 @@ struct PairList {
   // Per-pair constants cached from mix_pair (force_loop.hpp: mix_pairs): k_n (N/m), c_n (N s/m).
   std::vector<double> kn, cn;
   std::vector<ContactHistory> history;
-  // Per-step results of the force kernel (force on i; torques on i and on j).
-  std::vector<Vec3> force_on_i, torque_on_i, torque_on_j;
+  // Per-step results of the force kernel (force on i; torques on i and on j), kept together
+  // per pair: the gather reads all three of a pair at once (three separate arrays cost three
+  // cache lines per gather entry).
+  struct Result {
+    Vec3 force_on_i = Vec3::Zero(), torque_on_i = Vec3::Zero(), torque_on_j = Vec3::Zero();
+  };
+  std::vector<Result> result;
   // Gather lists (CSR): for particle p, entries [offset[p], offset[p+1]) hold 2*pair+role,
   // role 0 when p is the pair's i, 1 when it is j. Ordered by pair index (deterministic).
   std::vector<int> gather_offset, gather_entry;

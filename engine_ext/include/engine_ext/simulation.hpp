@@ -22,6 +22,12 @@ struct EnergyTotals {
   double boundary_work_J = 0.0, gravity_work_J = 0.0;
 };
 
+// Wall time spent in each phase of step() since construction (steady clock, s): where the
+// time goes, per thread count, without a profiler (docs/performance.md, "Two cores").
+struct PhaseTimes {
+  double pairs_s = 0.0, gather_s = 0.0, walls_s = 0.0, control_s = 0.0, integrate_s = 0.0, rebuild_s = 0.0;
+};
+
 struct RunResult {
   long steps = 0;
   StopReason stop = StopReason::none;
@@ -58,6 +64,7 @@ class Simulation {
   StrainWorkAccumulator accumulator;
   long unbalanced_every = 50;     // servos read the unbalanced force this often
   StopReason last_stop = StopReason::none;
+  PhaseTimes phase_times;
 
   // The volume the Love-Weber stress is taken over: the cell, or between two opposed plane
   // walls across the one non-periodic axis of a cell periodic along the other two.
