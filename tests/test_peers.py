@@ -16,10 +16,10 @@ needs_lig = pytest.mark.skipif(not liggghts.liggghts_available(),
 def test_lammps_first_step_forces_match_engine_ext():
     """verify's crosslammps check: per-particle forces at rest within 1e-9 of the largest, stress
     within 1e-9, and the deck's constants those of Eq. 3.7-3.12."""
-    from verify import registry
-    res = registry.run_checks(["crosslammps"], quick=True)["crosslammps"]
-    assert res["status"] == "ok", res["assertions"]
-    assert res["first_step_max_rel_force_diff"] <= 1e-9
+    from verify.crosslammps import crosslammps
+    res = crosslammps(quick=True)  # the check's first-step part
+    assert all(a["ok"] for a in res["assertions"]), res["assertions"]
+    assert res["figures"]["first_step_max_rel_force_diff"] <= 1e-9
 
 
 def _specimen():
@@ -60,3 +60,14 @@ def test_lammps_mapping_refuses_what_it_cannot_represent(tmp_path):
     Ht[0, 1] = 1e-3
     with pytest.raises(ValueError, match="orthogonal"):
         lammps.write_data(tmp_path / "c.data", x, [1e-3, 1e-3], Ht, 2650.0, triclinic=False)
+
+
+@needs_lmp
+def test_lammps_one_cycle_stress_path_is_close_and_systematically_different():
+    """verify's crosslammps cycle part (about 40 s): over one cycle the deviatoric stress paths
+    agree within 0.3 of the peak; over the first 2 % their difference is more than 100 times the
+    engine's own divergence from 1e-12-perturbed positions (a difference of law, not round-off)."""
+    from verify.crosslammps import shear_cycle
+    r = shear_cycle(rolling=True)
+    assert r["cycle_max_rel_deviatoric_stress_diff"] <= 0.3
+    assert r["first2pct_max_rel_deviatoric_stress_diff"] > 100 * r["first2pct_perturbed_floor"]

@@ -3,17 +3,21 @@
 The deck comes from studies.peers.lammps (the bench's mapping). This check re-derives the
 constants it must hold from the thesis's equations (k_n = E d / 2 for equal spheres,
 Eq. 3.7-3.8; the dashpot rate eta_n0 = 2 eta sqrt(k_n / m*), Eq. 3.10-3.11, with eta from
-Eq. 3.12 inverted by verify.restitution_theory) and compares the two engines' forces at rest:
+Eq. 3.12 inverted by verify.restitution_theory) and compares the two engines:
 
 - First step: the cached verify specimen at rest (velocities and spins zero, no history),
   forces and torques on every particle after one force evaluation of each engine
   (engine_ext's first step; LAMMPS's `run 0`, dumped at %.17g), and the stress tensor.
   `first_step_max_rel_force_diff` = max over particles of |F_ee - F_lmp| / max |F_lmp|.
 
-Not compared: the stress path over a cycle. Under `fix deform remap x` LAMMPS moves the
-positions affinely but its contact velocities hold only the peculiar part, so its tangential
-springs do not see the imposed shear; engine_ext's do (the affine field enters the relative
-velocity). The two paths then differ by the law, not by round-off (see LAW_DIFFERENCES).
+- One cycle (part "cycle"): constant-volume simple shear x += gamma0 sin(2 pi f t) z from the
+  same specimen at rest, no dashpot (restitution 1), on engine_ext (StrainPath gzx) and on
+  LAMMPS with the imposed field in the contact velocities (studies.peers.lammps.cycle_deck:
+  `remap v`, the streaming profile and its d/dt as a force). Under the bench's `remap x` the
+  contact velocities would hold only the peculiar part, so LAMMPS's tangential springs would not
+  see the shear at all. `cycle_max_rel_deviatoric_stress_diff` = max_t |s_ee - s_lmp|_F /
+  max_t |s_lmp|_F, beside the engine against itself from positions perturbed by 1e-12, over the
+  cycle and over its first 2 %, with rolling resistance on and off in both.
 """
 from __future__ import annotations
 
@@ -92,3 +96,74 @@ def crosslammps(quick):
           "| term | thesis / engine_ext | LAMMPS |", "|---|---|---|"]
     md += [f"| {t} | {a} | {b} |" for t, a, b in LAW_DIFFERENCES]
     return dict(figures=fs, assertions=asserts, markdown="\n".join(md))
+
+
+def _deviator(S):
+    return S - np.trace(S, axis1=1, axis2=2)[:, None, None] / 3.0 * np.eye(3)
+
+
+def _frob(A):
+    return np.sqrt((A ** 2).sum(axis=(1, 2)))
+
+
+def shear_cycle(rolling=True, gamma0=0.005, frequency_hz=50.0, samples=100, kind="quick"):
+    """Stress paths (compression-positive, Pa) of engine_ext, engine_ext from perturbed positions,
+    and LAMMPS over one cycle; the relative deviatoric differences over the cycle and its first 2 %."""
+    from studies.peers import lammps
+    base, _ = ec.specimen(kind)
+    x, r, H = np.asarray(base.positions_m), np.asarray(base.radii_m, float), np.asarray(base.cell_H_m)
+    e = ec.ee()
+    mat = dict(young_Pa=ec.E_PA, density_kg_m3=ec.RHO, mu=MU, mu_rolling=MU_R, restitution=1.0)
+
+    def engine(perturb):
+        xx = x * (1.0 + perturb * np.random.default_rng(11).uniform(-1, 1, x.shape)) if perturb else x
+        sim = e.simulation(xx, r, H, material=e.material(**mat), options=e.options(rolling=rolling))
+        sim.set_strain_path(e.strain_path(frequency_hz=frequency_hz, ramp_cycles=0.0, gzx=gamma0))
+        every = int(round(1.0 / (frequency_hz * sim.dt_s))) // samples
+        out = []
+        for _ in range(samples):
+            sim.run(every)
+            out.append(sim.stress_Pa().copy())
+        return sim.dt_s, every, np.array(out)
+    dt, every, s_ee = engine(0.0)
+    s_pert = engine(1e-12)[2]
+    with tempfile.TemporaryDirectory(prefix="verify_lammps_") as tmp:
+        lammps.write_data(Path(tmp) / "specimen.data", x, r, H, ec.RHO)
+        deck = lammps.cycle_deck(lammps.lammps_law(mat, 2.0 * r[0]), "specimen.data", dt, every * samples, gamma0,
+                                 frequency_hz, float(H[2, 2]), every, rolling=rolling)
+        rows = np.array(lammps.run_deck(tmp, deck, name="in.cycle")["thermo"])[1:]
+    s_lmp = np.array([[[q[2], q[5], q[6]], [q[5], q[3], q[7]], [q[6], q[7], q[4]]] for q in rows])
+    out = dict(rolling=rolling, gamma0=gamma0, frequency_hz=frequency_hz, steps=every * samples, dt_s=dt,
+               n_particles=len(r), sigma_xz_kPa_engine=(s_ee[:, 0, 2] / 1e3).tolist(),
+               sigma_xz_kPa_lammps=(s_lmp[:, 0, 2] / 1e3).tolist())
+    for tag, m in (("cycle", samples), ("first2pct", max(1, samples // 50))):
+        scale = _frob(_deviator(s_lmp[:m])).max()
+        out[f"{tag}_max_rel_deviatoric_stress_diff"] = float(_frob(_deviator(s_ee[:m]) - _deviator(s_lmp[:m])).max() / scale)
+        out[f"{tag}_perturbed_floor"] = float(_frob(_deviator(s_ee[:m]) - _deviator(s_pert[:m])).max() / scale)
+    return out
+
+
+@register("crosslammps", part="cycle", description="engine_ext against LAMMPS: one constant-volume shear cycle")
+def crosslammps_cycle(quick):
+    from studies.peers.lammps import lammps_available
+    if not lammps_available():
+        raise RuntimeError("lmp not found (Debian package lammps; scripts/setup.sh installs it)")
+    on, off = shear_cycle(rolling=True), shear_cycle(rolling=False)
+    d = on["cycle_max_rel_deviatoric_stress_diff"]
+    figs = {f"rolling_{k}": v for k, v in on.items() if not isinstance(v, list)}
+    figs.update({f"no_rolling_{k}": v for k, v in off.items() if not isinstance(v, list)})
+    asserts = [dict(name="one-cycle deviatoric stress path, engine_ext against LAMMPS (rolling on)", value=d,
+                    tolerance=0.3, ok=d <= 0.3)]
+    md = [f"One cycle of gamma = {on['gamma0']*100:.1f} % at {on['frequency_hz']:.0f} Hz ({on['steps']} steps, "
+          f"{on['n_particles']} spheres, no dashpot), LAMMPS with the streaming profile:", "",
+          "| | over the cycle | over its first 2 % |", "|---|---|---|"]
+    for label, src in (("rolling on", on), ("rolling off", off)):
+        for what, key in (("engine_ext - LAMMPS", "max_rel_deviatoric_stress_diff"),
+                          ("engine_ext - itself from 1e-12", "perturbed_floor")):
+            md.append(f"| {label}: {what} | {src['cycle_' + key]:.2e} | {src['first2pct_' + key]:.2e} |")
+    md += ["", "Over the first 2 % the difference is orders of magnitude above the engine's own divergence "
+           "from 1e-12: it is systematic, a difference of law (LAW_DIFFERENCES), not of round-off. Switching "
+           "the rolling and twisting springs off in both removes part of it; the rest lies in what LAMMPS cannot "
+           "switch off: the tangential spring's projection and rescaling against the rigid rotation, and the "
+           "integrator (velocity Verlet with the streaming force against the leapfrog with exact step maps)."]
+    return dict(figures=figs, assertions=asserts, markdown="\n".join(md))

@@ -41,7 +41,7 @@ EXPECTED_PARTS = {
     "isostatic": ("theory",),
     "wavepaths": ("theory",),
     "crossengine": ("main",),
-    "crosslammps": ("main",),
+    "crosslammps": ("main", "cycle"),
     "hardcases": ("main",),
     "speed": ("main",),
     "walls": ("main",),

@@ -42,7 +42,11 @@ LAW_DIFFERENCES = [
      "linear_history: the spring's elongation, projected on the new tangent plane and rescaled"),
     ("Coulomb limit", "|F_t| <= mu F_n, the total normal force", "mu times the total normal force (the same)"),
     ("affine shear", "the imposed velocity gradient enters the relative contact velocity",
-     "fix deform remap x moves positions affinely; the relative velocity holds only the peculiar part"),
+     "bench (deck): fix deform remap x moves positions affinely, the relative velocity holds only the "
+     "peculiar part; cross-check (cycle_deck): remap v with the streaming profile, as the thesis"),
+    ("shear programme (bench)", "gxy: y += gamma x (the cell's x vector tilts towards y)",
+     "xy tilt: x += gamma y, the same simple shear with x and y exchanged (LAMMPS tilts only a lower "
+     "cell vector along an upper axis)"),
     ("rolling radius", "R_r from the lever arms r - s/2 (Eq. 3.18)", "R_eff = R_i R_j / (R_i + R_j) from the radii"),
     ("rolling stiffness", "k_r = R_r^2 k_t (Eq. 3.20)", "rolling sds k_roll = k_t: M = R_eff^2 k_t theta"),
     ("rolling and twisting limits", "one moment (bending and twisting) capped at mu_r R_r F_n (Eq. 3.21)",
@@ -161,6 +165,44 @@ def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, ga
         out.append(f"run {warmup}")
     if steps:
         out.append(f"run {steps}")
+    return "\n".join(out) + "\n"
+
+
+def cycle_deck(law: dict, data_file: str, dt_s: float, steps: int, gamma_zx: float, frequency_hz: float,
+               lz_m: float, thermo_every: int, rolling: bool = True) -> str:
+    """A constant-volume simple shear x += gamma_zx sin(2 pi f t) z (engine_ext's StrainPath gzx)
+    in which the imposed field enters the contact velocities, as it does in engine_ext: `fix
+    deform xz wiggle ... remap v`, velocities started on the streaming profile v_x = gamma_dot z
+    and kept on it by the force m (gamma_ddot z + gamma_dot v_z) on x (d/dt of gamma_dot z), so
+    that the peculiar velocity obeys m dv'/dt = F. rolling=False drops the rolling and twisting
+    springs (the engine's rolling slot off)."""
+    L = law
+    w = 2.0 * math.pi * frequency_hz
+    rolling_part = (f"rolling sds {L['k_roll_N_per_m']:.17g} 0.0 {L['mu_rolling']:.17g} "
+                    f"twisting sds {L['k_twist_Nm_per_rad']:.17g} 0.0 {L['mu_twist_m']:.17g} ") if rolling else ""
+    out = [
+        "# one cycle of constant-volume simple shear with the streaming profile (studies/peers/lammps.py)",
+        "units si", "atom_style sphere", "atom_modify map array", "boundary p p p",
+        "newton on", "comm_modify vel yes",
+        f"read_data {data_file}",
+        f"neighbor {0.15 * L['diameter_m']:.17g} bin", "neigh_modify delay 0 every 1 check yes",
+        "pair_style granular",
+        (f"pair_coeff * * hooke {L['kn_N_per_m']:.17g} {L['eta_n0_per_s']:.17g} damping mass_velocity "
+         f"tangential linear_history {L['kt_N_per_m']:.17g} 0.0 {L['mu']:.17g} {rolling_part}limit_damping"),
+        f"timestep {dt_s:.17g}",
+        f"velocity all ramp vx 0.0 {gamma_zx * w * lz_m:.17g} z 0.0 {lz_m:.17g} sum yes units box",
+        f"variable gd equal {gamma_zx * w:.17g}*cos({w:.17g}*time)",
+        f"variable gdd equal {-gamma_zx * w * w:.17g}*sin({w:.17g}*time)",
+        "variable fx atom mass*(v_gdd*z+v_gd*vz)",
+        "fix integrate all nve/sphere",
+        "fix stream all addforce v_fx 0.0 0.0",
+        f"fix shear all deform 1 xz wiggle {gamma_zx * lz_m:.17g} {1.0 / frequency_hz:.17g} remap v",
+        "compute stress all pressure NULL virial",
+        "thermo_style custom step time c_stress[1] c_stress[2] c_stress[3] c_stress[4] c_stress[5] c_stress[6]",
+        "thermo_modify format float %.10e",
+        f"thermo {thermo_every}",
+        f"run {steps}",
+    ]
     return "\n".join(out) + "\n"
 
 
