@@ -6,7 +6,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PKGS="yade libeigen3-dev voro++-dev pybind11-dev python3-dev python3-numpy python3-scipy \
-python3-matplotlib python3-pytest cmake g++ make libomp-dev libgtest-dev lammps liggghts openmpi-bin"
+python3-matplotlib python3-pytest cmake g++ make libomp-dev libgtest-dev lammps liggghts openmpi-bin \
+slurm-wlm munge"
 
 if [ "${SKIP_APT:-0}" != "1" ]; then
   missing=""

@@ -12,6 +12,9 @@ outputs and what it writes at the end); `run(sim, study, outdir, ...)` drives th
     engine state, the rows so far and the study's own state go atomically to
     OUT/checkpoint.npz (engine_ext.state_io); a rerun resumes from it bit for bit, a
     checkpoint of another configuration is refused; max_wall_s stops with a checkpoint.
+    SIGTERM (a scheduler's preemption or time limit, before its SIGKILL) is taken at the next
+    output: the checkpoint is saved, the study writes what it has, and the process exits with
+    status 143, so a requeued job resumes where it stopped, bit for bit.
 
 Files: OUT/timeseries.csv (`#` header lines: title, conventions, the study's lines, one line
 per column `name [unit]: meaning`; then the column names and one row per output),
@@ -23,6 +26,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import signal
+import threading
 import time
 from pathlib import Path
 from typing import List, Optional, Sequence
@@ -35,6 +40,7 @@ CHECKPOINT_VERSION = 2     # 2: engine_ext.state_io file (1 was campaign 1's own
 CONVENTIONS = ("units SI unless the column name says kPa; stresses and normal strains COMPRESSION-POSITIVE;",
                "shear strains gamma = displacement-gradient components (docs/CONVENTIONS.md).")
 RESUME_MODES = ("auto", "always", "never")
+TERMINATED_EXIT_STATUS = 128 + signal.SIGTERM   # what a shell reports for a SIGTERM death
 
 
 @dataclasses.dataclass(frozen=True)
@@ -219,7 +225,7 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
     csv = open(csv_path, "a", encoding="utf-8")
     t_run0 = time.perf_counter()
 
-    def save_checkpoint():
+    def save_checkpoint(k):
         csv.flush()
         meta = {"run": dict(version=CHECKPOINT_VERSION, identity=ident, k=k, study=study.state(),
                             wall_time_s=wall_before + time.perf_counter() - t_run0)}
@@ -231,12 +237,46 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
         csv.write(format_row(rows[-1]) + "\n")
         study.after_output(sim, 0, rows, "steps_done")
     t_run0 = time.perf_counter()
-    stop = "steps_done"
     prog_dt = schedule.progress_interval_s
     next_prog = None if not prog_dt else (math.floor(k * T / prog_dt) + 1) * prog_dt
     steps_since, t_prog, t_ckpt = 0, time.perf_counter(), time.perf_counter()
     bridge_ok = bridge is not None
     n_max = schedule.max_outputs
+    # SIGTERM is noted here and acted on after the output in progress (the engine step loop
+    # runs without the GIL, so the handler runs when it returns). Signals reach only the main
+    # thread's handlers; elsewhere the default action stays.
+    terminated = []
+    on_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: terminated.append(signum)) if on_main else None
+    try:
+        stop, k = _loop(sim, study, schedule, rows, k, csv, dt, T, quiet, bridge, bridge_ok, n_max, prog_dt, next_prog,
+                        steps_since, t_prog, t_ckpt, save_checkpoint, terminated, lambda: wall_before + time.perf_counter() - t_run0)
+    finally:
+        if on_main:
+            signal.signal(signal.SIGTERM, previous)
+    csv.close()
+    kept = stop in ("max_wall_time", "terminated")
+    if stop == "max_wall_time":
+        _log(f"[{study.label}] wall-clock limit reached: checkpoint kept, rerun to resume", quiet)
+    elif stop == "terminated":
+        _log(f"[{study.label}] SIGTERM: checkpoint kept at output {k}, rerun (or requeue) to resume", quiet)
+    else:
+        state_io.save(outdir / "final_state.npz", sim.get_state(), meta={"what": f"final state of {study.label}"})
+    result = RunResult(sim=sim, rows=rows, stop=stop, outputs=k,
+                       wall_time_s=wall_before + time.perf_counter() - t_run0,
+                       resumed_from=resumed_from, checkpoint_kept=kept)
+    result.summary = study.finish(outdir, result)
+    if not kept and ck.exists():    # only once the outputs are written
+        ck.unlink()
+    if stop == "terminated":
+        raise SystemExit(TERMINATED_EXIT_STATUS)
+    return result
+
+
+def _loop(sim, study, schedule, rows, k, csv, dt, T, quiet, bridge, bridge_ok, n_max, prog_dt, next_prog,
+          steps_since, t_prog, t_ckpt, save_checkpoint, terminated, wall_so_far):
+    """The output loop of run(); returns (stop reason, outputs taken)."""
+    stop = "steps_done"
     while k < n_max:
         n = int(round((k + 1) * T / dt)) - int(sim.step_count)
         if n > 0:
@@ -267,26 +307,17 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
             steps_since, t_prog = 0, now
             next_prog += prog_dt
         if k < n_max and (k % schedule.checkpoint_every == 0 or time.perf_counter() - t_ckpt > schedule.checkpoint_wall_s):
-            save_checkpoint()
+            save_checkpoint(k)
             t_ckpt = time.perf_counter()
-        if schedule.max_wall_s is not None and wall_before + time.perf_counter() - t_run0 > schedule.max_wall_s:
-            save_checkpoint()
-            stop = "max_wall_time"
-            break
+        if terminated:
+            save_checkpoint(k)
+            return "terminated", k
+        if schedule.max_wall_s is not None and wall_so_far() > schedule.max_wall_s:
+            save_checkpoint(k)
+            return "max_wall_time", k
     else:
         stop = schedule.limit_reason
-    csv.close()
-    kept = stop == "max_wall_time"
-    if kept:
-        _log(f"[{study.label}] wall-clock limit reached: checkpoint kept, rerun to resume", quiet)
-    else:
-        state_io.save(outdir / "final_state.npz", sim.get_state(), meta={"what": f"final state of {study.label}"})
-    result = RunResult(sim=sim, rows=rows, stop=stop, outputs=k, wall_time_s=wall_before + time.perf_counter() - t_run0,
-                       resumed_from=resumed_from, checkpoint_kept=kept)
-    result.summary = study.finish(outdir, result)
-    if not kept and ck.exists():    # only once the outputs are written
-        ck.unlink()
-    return result
+    return stop, k
 
 
 def add_run_options(ap) -> None:
