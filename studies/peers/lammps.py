@@ -126,6 +126,30 @@ def write_data(path, positions_m, radii_m, cell_H_m, density_kg_m3, triclinic: b
     return path
 
 
+def _setup(law: dict, data_file: str, dt_s: float, skin_fraction: float = 0.15, rolling: bool = True) -> list:
+    """The lines every deck starts with: SI units, the periodic specimen, the neighbour list with
+    engine_ext's skin (skin_fraction of the diameter), the mapped law and the timestep.
+    rolling=False drops the rolling and twisting springs (the engine's rolling slot off)."""
+    L = law
+    rolling_part = (f"rolling sds {L['k_roll_N_per_m']:.17g} 0.0 {L['mu_rolling']:.17g} "
+                    f"twisting sds {L['k_twist_Nm_per_rad']:.17g} 0.0 {L['mu_twist_m']:.17g} ") if rolling else ""
+    return [
+        "units si", "atom_style sphere", "atom_modify map array", "boundary p p p",
+        "newton on", "comm_modify vel yes",
+        f"read_data {data_file}",
+        f"neighbor {skin_fraction * L['diameter_m']:.17g} bin", "neigh_modify delay 0 every 1 check yes",
+        "pair_style granular",
+        (f"pair_coeff * * hooke {L['kn_N_per_m']:.17g} {L['eta_n0_per_s']:.17g} damping mass_velocity "
+         f"tangential linear_history {L['kt_N_per_m']:.17g} 0.0 {L['mu']:.17g} {rolling_part}limit_damping"),
+        f"timestep {dt_s:.17g}",
+    ]
+
+
+_STRESS = ["compute stress all pressure NULL virial",
+           "thermo_style custom step time c_stress[1] c_stress[2] c_stress[3] c_stress[4] c_stress[5] c_stress[6]",
+           "thermo_modify format float %.10e"]
+
+
 def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, gamma_xy: float = 0.0,
          frequency_hz: float = 5.0, skin_fraction: float = 0.15, thermo_every: int = 0,
          forces_dump: str | None = None, ly_m: float | None = None) -> str:
@@ -134,26 +158,9 @@ def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, ga
 
     forces_dump: write per-atom forces and torques at the initial positions (`run 0`) there.
     thermo_every > 0: the stress tensor (compression-positive, Pa) every so many steps."""
-    L = law
-    skin = skin_fraction * L["diameter_m"]
-    out = [
-        "# engine_ext bench peer: the thesis law mapped onto pair_style granular (studies/peers/lammps.py)",
-        "units si", "atom_style sphere", "atom_modify map array", "boundary p p p",
-        "newton on", "comm_modify vel yes",
-        f"read_data {data_file}",
-        f"neighbor {skin:.17g} bin", "neigh_modify delay 0 every 1 check yes",
-        "pair_style granular",
-        (f"pair_coeff * * hooke {L['kn_N_per_m']:.17g} {L['eta_n0_per_s']:.17g} damping mass_velocity "
-         f"tangential linear_history {L['kt_N_per_m']:.17g} 0.0 {L['mu']:.17g} "
-         f"rolling sds {L['k_roll_N_per_m']:.17g} 0.0 {L['mu_rolling']:.17g} "
-         f"twisting sds {L['k_twist_Nm_per_rad']:.17g} 0.0 {L['mu_twist_m']:.17g} limit_damping"),
-        f"timestep {dt_s:.17g}",
-        "fix integrate all nve/sphere",
-        "compute stress all pressure NULL virial",
-        "thermo_style custom step time c_stress[1] c_stress[2] c_stress[3] c_stress[4] c_stress[5] c_stress[6]",
-        "thermo_modify format float %.10e",
-        f"thermo {thermo_every if thermo_every > 0 else max(1, steps)}",
-    ]
+    out = ["# engine_ext bench peer: the thesis law mapped onto pair_style granular (studies/peers/lammps.py)"]
+    out += _setup(law, data_file, dt_s, skin_fraction)
+    out += ["fix integrate all nve/sphere"] + _STRESS + [f"thermo {thermo_every if thermo_every > 0 else max(1, steps)}"]
     if forces_dump:
         out += [f"dump forces all custom 1 {forces_dump} id fx fy fz tqx tqy tqz",
                 "dump_modify forces sort id format float %.17g", "run 0", "undump forces"]
@@ -176,20 +183,10 @@ def cycle_deck(law: dict, data_file: str, dt_s: float, steps: int, gamma_zx: flo
     and kept on it by the force m (gamma_ddot z + gamma_dot v_z) on x (d/dt of gamma_dot z), so
     that the peculiar velocity obeys m dv'/dt = F. rolling=False drops the rolling and twisting
     springs (the engine's rolling slot off)."""
-    L = law
     w = 2.0 * math.pi * frequency_hz
-    rolling_part = (f"rolling sds {L['k_roll_N_per_m']:.17g} 0.0 {L['mu_rolling']:.17g} "
-                    f"twisting sds {L['k_twist_Nm_per_rad']:.17g} 0.0 {L['mu_twist_m']:.17g} ") if rolling else ""
-    out = [
-        "# one cycle of constant-volume simple shear with the streaming profile (studies/peers/lammps.py)",
-        "units si", "atom_style sphere", "atom_modify map array", "boundary p p p",
-        "newton on", "comm_modify vel yes",
-        f"read_data {data_file}",
-        f"neighbor {0.15 * L['diameter_m']:.17g} bin", "neigh_modify delay 0 every 1 check yes",
-        "pair_style granular",
-        (f"pair_coeff * * hooke {L['kn_N_per_m']:.17g} {L['eta_n0_per_s']:.17g} damping mass_velocity "
-         f"tangential linear_history {L['kt_N_per_m']:.17g} 0.0 {L['mu']:.17g} {rolling_part}limit_damping"),
-        f"timestep {dt_s:.17g}",
+    out = ["# one cycle of constant-volume simple shear with the streaming profile (studies/peers/lammps.py)"]
+    out += _setup(law, data_file, dt_s, rolling=rolling)
+    out += [
         f"velocity all ramp vx 0.0 {gamma_zx * w * lz_m:.17g} z 0.0 {lz_m:.17g} sum yes units box",
         f"variable gd equal {gamma_zx * w:.17g}*cos({w:.17g}*time)",
         f"variable gdd equal {-gamma_zx * w * w:.17g}*sin({w:.17g}*time)",
@@ -197,9 +194,7 @@ def cycle_deck(law: dict, data_file: str, dt_s: float, steps: int, gamma_zx: flo
         "fix integrate all nve/sphere",
         "fix stream all addforce v_fx 0.0 0.0",
         f"fix shear all deform 1 xz wiggle {gamma_zx * lz_m:.17g} {1.0 / frequency_hz:.17g} remap v",
-        "compute stress all pressure NULL virial",
-        "thermo_style custom step time c_stress[1] c_stress[2] c_stress[3] c_stress[4] c_stress[5] c_stress[6]",
-        "thermo_modify format float %.10e",
+    ] + _STRESS + [
         f"thermo {thermo_every}",
         f"run {steps}",
     ]
