@@ -20,6 +20,8 @@ start() {
   done
   [ "$(id -u)" = 0 ] || fail "needs root (slurmd runs jobs as their users)"
   if sinfo -h >/dev/null 2>&1 && [ -f "$CONF" ]; then echo "SLURM_CONF=$CONF"; return 0; fi
+  # A fresh controller starts from an empty state: jobs left by an earlier one would hold the node.
+  if ! pgrep -x slurmctld >/dev/null; then rm -rf "$DIR/state" "$DIR/spool"; fi
   mkdir -p "$DIR"/{state,spool,log}
   local host cpus mem
   host="$(hostname -s)"
@@ -27,7 +29,7 @@ start() {
   mem=$(( $(awk '/MemTotal/ {print $2}' /proc/meminfo) / 1024 - 1024 ))
   cat > "$CONF" <<EOF
 ClusterName=dem-local
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
@@ -50,7 +52,7 @@ JobCompType=jobcomp/filetxt
 JobCompLoc=$DIR/log/jobcomp.txt
 MinJobAge=3600
 KillWait=30
-NodeName=$host CPUs=$cpus RealMemory=$mem State=UNKNOWN
+NodeName=$host NodeAddr=127.0.0.1 CPUs=$cpus RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 EOF
   # munge: a key once, then the daemon (it refuses to start twice, which is fine)
