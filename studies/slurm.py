@@ -50,6 +50,11 @@ DEFAULT_OUT = {"rayleigh.py": "results/campaign1/quick", "sh.py": "results/campa
                "love.py": "results/campaign1/quick"}
 
 
+# Columns the campaign-1 scripts read from a table (studies/campaign1/cli.py, _yade_table_argv).
+CAMPAIGN1_COLUMNS = ("path", "e", "mode", "cycles", "frequency", "out", "seed", "threads", "n", "ramp_cycles",
+                     "max_wall", "cache", "specimen", "boundary")
+
+
 class SlurmError(RuntimeError):
     """Slurm is not reachable, or a submission is refused; the message says why."""
 
@@ -89,6 +94,34 @@ def read_table(path) -> list:
     return rows
 
 
+def check_row(script_name, row):
+    """A row as the study would take it: for the campaign-1 scripts, its columns are ones they
+    read and its values pass studies.campaign1.config.run_config (the script's own checks).
+    Raises SlurmError naming the line; other scripts' rows are checked in their tasks."""
+    if script_name not in ("rayleigh.py", "sh.py", "love.py"):
+        return
+    import math
+    from studies.campaign1.config import run_config
+    from studies.campaign1.paths import RAMP_CYCLES
+    vals = {k: v for k, v in row["values"].items() if k != "description" and not k.startswith("!")}
+    unknown = sorted(set(vals) - set(CAMPAIGN1_COLUMNS))
+    if unknown:
+        raise SlurmError(f"table line {row['line']}: column(s) {unknown} are not read by {script_name}; "
+                         f"allowed: {', '.join(CAMPAIGN1_COLUMNS)}")
+    try:
+        v = {k: eval(x, dict(math.__dict__)) for k, x in vals.items()}  # as readParamsFromTable does
+    except Exception as exc:
+        raise SlurmError(f"table line {row['line']}: a value does not evaluate ({exc})") from None
+    paths = [p for p in str(v.get("path") or "SHH").split(",") if p]
+    try:
+        for p in paths:
+            run_config(p, v.get("e", 0.79), v.get("mode", "quick"), frequency_hz=v.get("frequency") or None,
+                       cycles=v.get("cycles") or None, n=v.get("n") or None,
+                       ramp_cycles=v.get("ramp_cycles", RAMP_CYCLES), boundary=v.get("boundary", "periodic") or "periodic")
+    except ValueError as exc:
+        raise SlurmError(f"table line {row['line']} ({row['description']}): {script_name} would refuse it: {exc}") from None
+
+
 def row_threads(row) -> int:
     t = row["values"].get("!THREADS", row["values"].get("threads", "1"))
     try:
@@ -117,13 +150,20 @@ def _slurm(cmd, check=True):
     if exe is None:
         raise SlurmError(f"{cmd[0]} not found: no Slurm client here (apt-get install slurm-wlm; "
                          "scripts/slurm_local.sh starts a one-node Slurm)")
-    cp = subprocess.run([exe] + list(cmd[1:]), capture_output=True, text=True, timeout=60)
+    try:
+        cp = subprocess.run([exe] + list(cmd[1:]), capture_output=True, text=True, timeout=60)
+    except subprocess.TimeoutExpired:
+        raise SlurmError(f"{' '.join(cmd)} did not answer within 60 s: is slurmctld up?") from None
     if check and cp.returncode != 0:
         raise SlurmError(f"{' '.join(cmd)} failed ({cp.returncode}): {(cp.stderr or cp.stdout).strip()[:300]}")
     return cp
 
 
 def require_slurm():
+    conf = os.environ.get("SLURM_CONF")
+    if conf and not Path(conf).is_file():  # sinfo would retry for a minute before it says so
+        raise SlurmError(f"Slurm is not reachable: SLURM_CONF = {conf} does not exist; on this machine: "
+                         "bash scripts/slurm_local.sh start, then export SLURM_CONF=/tmp/dem_slurm/slurm.conf")
     cp = _slurm(["sinfo", "-h", "-o", "%P %a %D"], check=False)
     if cp.returncode != 0:
         raise SlurmError(f"Slurm is not reachable (sinfo: {(cp.stderr or cp.stdout).strip()[:200]}); "
@@ -181,8 +221,9 @@ def submit(table, script, logs=None, time_s=24 * 3600.0, mem_mb=2000, summary=No
     if not script.is_file():
         raise SlurmError(f"script: {script} does not exist")
     rows = read_table(table)
-    for r in rows:
-        row_threads(r)  # refuse a bad row before anything is written
+    for r in rows:  # refuse a bad row before anything is written
+        row_threads(r)
+        check_row(script.name, r)
     logs = Path(logs) if logs else Path("results") / "slurm" / table.stem
     workdir = Path(workdir or os.getcwd()).resolve()
     if not dry_run:

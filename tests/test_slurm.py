@@ -104,8 +104,9 @@ def test_table_on_slurm_with_a_requeued_task_resumes_bitwise(local_slurm, monkey
 
 
 def test_bad_submissions_are_refused_with_the_reason(tmp_path, monkeypatch):
-    """No Slurm reachable, a table row with a missing value, a bad !THREADS, a missing script:
-    each a SlurmError naming it; nothing is written for a refused table."""
+    """No Slurm reachable, a table row with a missing value, a bad !THREADS, a row the study
+    would refuse (an unknown path; a column it does not read), a missing script: each a
+    SlurmError naming it; nothing is written for a refused table."""
     t = tmp_path / "t.table"
     t.write_text("description a\nx 1\ny\n")
     with pytest.raises(slurm.SlurmError, match=r"t.table:3: 1 values for 2 columns"):
@@ -113,9 +114,15 @@ def test_bad_submissions_are_refused_with_the_reason(tmp_path, monkeypatch):
     t.write_text("description a !THREADS\nx 1 0\n")
     with pytest.raises(slurm.SlurmError, match=r"!THREADS = 0 is out of range"):
         slurm.submit(t, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs", dry_run=True)
+    t.write_text("description path e mode cycles\nbad 'XYZ' 0.79 'quick' 5\n")
+    with pytest.raises(slurm.SlurmError, match=r"table line 2 \(bad\): rayleigh.py would refuse it: unknown path"):
+        slurm.submit(t, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs", dry_run=True)
+    t.write_text("description path e mode cyclez\nbad 'SHH' 0.79 'quick' 5\n")
+    with pytest.raises(slurm.SlurmError, match=r"\['cyclez'\] are not read by rayleigh.py"):
+        slurm.submit(t, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs", dry_run=True)
     with pytest.raises(slurm.SlurmError, match="script"):
         slurm.submit(t, tmp_path / "none.py", logs=tmp_path / "logs", dry_run=True)
-    t.write_text("description a\nx 1\n")
+    t.write_text("description path e mode cycles\nok 'SHH' 0.79 'quick' 5\n")
     monkeypatch.setenv("SLURM_CONF", str(tmp_path / "no_such_slurm.conf"))
     with pytest.raises(slurm.SlurmError, match="not reachable|not found"):
         slurm.submit(t, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs2")
