@@ -21,8 +21,7 @@ def _stress_kPa(res):
     """The last thermo row as a compression-positive stress tensor, kPa."""
     if not res["thermo"]:
         return None
-    _, _, xx, yy, zz, xy, xz, yz = res["thermo"][-1]
-    return [[xx / 1e3, xy / 1e3, xz / 1e3], [xy / 1e3, yy / 1e3, yz / 1e3], [xz / 1e3, yz / 1e3, zz / 1e3]]
+    return (lammps.stress_tensor_Pa(res["thermo"][-1]) / 1e3).tolist()
 
 
 def run_lammps(pack, params, steps, ranks, dt_s, gamma0, freq_hz, workdir) -> dict:

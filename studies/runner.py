@@ -225,7 +225,7 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
     csv = open(csv_path, "a", encoding="utf-8")
     t_run0 = time.perf_counter()
 
-    def save_checkpoint(k):
+    def save_checkpoint():
         csv.flush()
         meta = {"run": dict(version=CHECKPOINT_VERSION, identity=ident, k=k, study=study.state(),
                             wall_time_s=wall_before + time.perf_counter() - t_run0)}
@@ -249,8 +249,49 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
     on_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: terminated.append(signum)) if on_main else None
     try:
-        stop, k = _loop(sim, study, schedule, rows, k, csv, dt, T, quiet, bridge, bridge_ok, n_max, prog_dt, next_prog,
-                        steps_since, t_prog, t_ckpt, save_checkpoint, terminated, lambda: wall_before + time.perf_counter() - t_run0)
+        stop = "steps_done"
+        while k < n_max:
+            n = int(round((k + 1) * T / dt)) - int(sim.step_count)
+            if n > 0:
+                done, stop = sim.run(n)
+                steps_since += done
+            else:
+                stop = "steps_done"
+            k += 1
+            rows.append(study.measure(sim))
+            csv.write(format_row(rows[-1]) + "\n")
+            study.after_output(sim, k, rows, stop)
+            if bridge_ok:
+                try:
+                    bridge(sim)
+                except Exception as exc:  # the bridge is optional: report once and go on without it
+                    _log(f"[yade] bridge failed ({type(exc).__name__}: {exc}); no more O.bodies updates", quiet)
+                    bridge_ok = False
+            if stop == "steps_done":
+                stop = study.stop_reason(sim, k, rows) or "steps_done"
+            if stop != "steps_done":
+                break
+            if next_prog is not None and (float(sim.time_s) >= next_prog - 0.5 * T or k == n_max):
+                now = time.perf_counter()
+                sps = steps_since / max(now - t_prog, 1e-9)
+                left = (n_max - k) * T / dt / max(sps, 1e-9)
+                _log(f"[{study.label}] {study.progress(sim, rows[-1])}  {sps:8.0f} steps/s  time left <= {hms(left)}",
+                     quiet)
+                steps_since, t_prog = 0, now
+                next_prog += prog_dt
+            if k < n_max and (k % schedule.checkpoint_every == 0 or time.perf_counter() - t_ckpt > schedule.checkpoint_wall_s):
+                save_checkpoint()
+                t_ckpt = time.perf_counter()
+            if terminated:
+                save_checkpoint()
+                stop = "terminated"
+                break
+            if schedule.max_wall_s is not None and wall_before + time.perf_counter() - t_run0 > schedule.max_wall_s:
+                save_checkpoint()
+                stop = "max_wall_time"
+                break
+        else:
+            stop = schedule.limit_reason
     finally:
         if on_main:
             signal.signal(signal.SIGTERM, previous)
@@ -272,52 +313,6 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
         raise SystemExit(TERMINATED_EXIT_STATUS)
     return result
 
-
-def _loop(sim, study, schedule, rows, k, csv, dt, T, quiet, bridge, bridge_ok, n_max, prog_dt, next_prog,
-          steps_since, t_prog, t_ckpt, save_checkpoint, terminated, wall_so_far):
-    """The output loop of run(); returns (stop reason, outputs taken)."""
-    stop = "steps_done"
-    while k < n_max:
-        n = int(round((k + 1) * T / dt)) - int(sim.step_count)
-        if n > 0:
-            done, stop = sim.run(n)
-            steps_since += done
-        else:
-            stop = "steps_done"
-        k += 1
-        rows.append(study.measure(sim))
-        csv.write(format_row(rows[-1]) + "\n")
-        study.after_output(sim, k, rows, stop)
-        if bridge_ok:
-            try:
-                bridge(sim)
-            except Exception as exc:  # the bridge is optional: report once and go on without it
-                _log(f"[yade] bridge failed ({type(exc).__name__}: {exc}); no more O.bodies updates", quiet)
-                bridge_ok = False
-        if stop == "steps_done":
-            stop = study.stop_reason(sim, k, rows) or "steps_done"
-        if stop != "steps_done":
-            break
-        if next_prog is not None and (float(sim.time_s) >= next_prog - 0.5 * T or k == n_max):
-            now = time.perf_counter()
-            sps = steps_since / max(now - t_prog, 1e-9)
-            left = (n_max - k) * T / dt / max(sps, 1e-9)
-            _log(f"[{study.label}] {study.progress(sim, rows[-1])}  {sps:8.0f} steps/s  time left <= {hms(left)}",
-                 quiet)
-            steps_since, t_prog = 0, now
-            next_prog += prog_dt
-        if k < n_max and (k % schedule.checkpoint_every == 0 or time.perf_counter() - t_ckpt > schedule.checkpoint_wall_s):
-            save_checkpoint(k)
-            t_ckpt = time.perf_counter()
-        if terminated:
-            save_checkpoint(k)
-            return "terminated", k
-        if schedule.max_wall_s is not None and wall_so_far() > schedule.max_wall_s:
-            save_checkpoint(k)
-            return "max_wall_time", k
-    else:
-        stop = schedule.limit_reason
-    return stop, k
 
 
 def add_run_options(ap) -> None:

@@ -39,8 +39,7 @@ def test_liggghts_stress_at_rest_matches_engine_ext(tmp_path):
     lammps.write_data(tmp_path / "s.data", x, r, H, MAT["density_kg_m3"], triclinic=False)
     res = lammps.run_deck(tmp_path, liggghts.deck(law, "s.data", sim.dt_s, 1), exe=liggghts.LIGGGHTS)
     assert res["atoms"] == len(r)
-    row = res["thermo"][0]
-    s_lig = np.array([[row[2], row[5], row[6]], [row[5], row[3], row[7]], [row[6], row[7], row[4]]])
+    s_lig = lammps.stress_tensor_Pa(res["thermo"][0])
     s_ee = sim.stress_Pa()
     assert np.abs(s_lig - s_ee).max() <= 1e-5 * np.abs(s_ee).max()
 

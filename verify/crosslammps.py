@@ -59,8 +59,7 @@ def first_step(kind="quick"):
         deck = lammps.deck(law, "specimen.data", sim.dt_s, 0, forces_dump="forces.dump", thermo_every=1)
         res = lammps.run_deck(tmp, deck, name="in.first_step")
         dump = lammps.read_forces_dump(Path(tmp) / "forces.dump")
-    row = res["thermo"][-1]
-    s_lmp = np.array([[row[2], row[5], row[6]], [row[5], row[3], row[7]], [row[6], row[7], row[4]]])
+    s_lmp = lammps.stress_tensor_Pa(res["thermo"][-1])
     scale = np.abs(dump["forces_N"]).max()
     return dict(n_particles=len(r), specimen=info,
                 kn_rel_diff=abs(law["kn_N_per_m"] / want["kn"] - 1.0),
@@ -132,7 +131,7 @@ def shear_cycle(rolling=True, gamma0=0.005, frequency_hz=50.0, samples=100, kind
         deck = lammps.cycle_deck(lammps.lammps_law(mat, 2.0 * r[0]), "specimen.data", dt, every * samples, gamma0,
                                  frequency_hz, float(H[2, 2]), every, rolling=rolling)
         rows = np.array(lammps.run_deck(tmp, deck, name="in.cycle")["thermo"])[1:]
-    s_lmp = np.array([[[q[2], q[5], q[6]], [q[5], q[3], q[7]], [q[6], q[7], q[4]]] for q in rows])
+    s_lmp = np.array([lammps.stress_tensor_Pa(q) for q in rows])
     out = dict(rolling=rolling, gamma0=gamma0, frequency_hz=frequency_hz, steps=every * samples, dt_s=dt,
                n_particles=len(r), sigma_xz_kPa_engine=(s_ee[:, 0, 2] / 1e3).tolist(),
                sigma_xz_kPa_lammps=(s_lmp[:, 0, 2] / 1e3).tolist())

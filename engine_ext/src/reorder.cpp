@@ -67,10 +67,10 @@ void permute_particles(const std::vector<int>& order, Particles& P, PairList& pa
     return pairs.i[a] != pairs.i[b] ? pairs.i[a] < pairs.i[b] : pairs.j[a] < pairs.j[b];
   });
   permute_array(pairs.i, by); permute_array(pairs.j, by); permute_array(pairs.image, by); permute_array(pairs.history, by);
-  permute_array(pairs.kn, by); permute_array(pairs.cn, by);
   permute_array(pairs.result, by);
-  pairs.gather_offset.clear();  // stale until the rebuild makes them again
-  pairs.gather_entry.clear();
+  // The rebuild that follows makes these again (mix_pairs, build_gather_lists).
+  pairs.kn.clear(); pairs.cn.clear();
+  pairs.gather_offset.clear(); pairs.gather_entry.clear();
 
   // Wall contacts: only the slots change; the list stays in (wall, id) order.
   for (auto& p : walls.particle) p = slot_of_old[p];

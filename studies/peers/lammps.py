@@ -252,6 +252,13 @@ def _last_thermo(log: str):
     return rows
 
 
+def stress_tensor_Pa(row) -> np.ndarray:
+    """The stress tensor (Pa, compression-positive) of a thermo row (step, time, pxx, pyy, pzz,
+    pxy, pxz, pyz) of the decks here."""
+    _, _, xx, yy, zz, xy, xz, yz = row
+    return np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
 def read_forces_dump(path) -> dict:
     """Per-atom forces (N) and torques (N m) of a `forces_dump`, in atom-id order."""
     lines = Path(path).read_text().splitlines()
