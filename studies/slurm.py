@@ -50,9 +50,8 @@ DEFAULT_OUT = {"rayleigh.py": "results/campaign1/quick", "sh.py": "results/campa
                "love.py": "results/campaign1/quick"}
 
 
-# Columns the campaign-1 scripts read from a table (studies/campaign1/cli.py, _yade_table_argv).
-CAMPAIGN1_COLUMNS = ("path", "e", "mode", "cycles", "frequency", "out", "seed", "threads", "n", "ramp_cycles",
-                     "max_wall", "cache", "specimen", "boundary")
+DEFAULT_TIME_S = 24 * 3600.0   # requests for rows that are not estimated
+DEFAULT_MEM_MB = 2000
 
 
 class SlurmError(RuntimeError):
@@ -94,31 +93,45 @@ def read_table(path) -> list:
     return rows
 
 
+# The command line of each entry script: TABLE_DEFAULTS (the columns a row may give), table_argv
+# (a row as options), build_parser, configs_of (the validated configurations the options run).
+SCRIPT_CLI = {"rayleigh.py": ("studies.campaign1.cli", "rayleigh"), "sh.py": ("studies.campaign1.cli", "sh"),
+              "love.py": ("studies.campaign1.cli", "love"), "large_strain.py": ("studies.campaign2.cli", None),
+              "reconsolidation.py": ("studies.campaign3.cli", None), "angle_of_repose.py": ("studies.repose.cli", None)}
+CAMPAIGN1_SCRIPTS = ("rayleigh.py", "sh.py", "love.py")
+
+
 def check_row(script_name, row):
-    """A row as the study would take it: for the campaign-1 scripts, its columns are ones they
-    read and its values pass studies.campaign1.config.run_config (the script's own checks).
-    Raises SlurmError naming the line; other scripts' rows are checked in their tasks."""
-    if script_name not in ("rayleigh.py", "sh.py", "love.py"):
-        return
+    """A row as the study would take it: its columns are ones the script reads, and its values,
+    as the script's options, pass the script's own checks (its parser and configuration).
+    Raises SlurmError naming the line. Returns the configurations the row would run (None for
+    a script this module does not know: its rows are checked in their tasks)."""
+    if script_name not in SCRIPT_CLI:
+        return None
+    import importlib
     import math
-    from studies.campaign1.config import run_config
-    from studies.campaign1.paths import RAMP_CYCLES
+    import types
+    mod_name, family = SCRIPT_CLI[script_name]
+    cli = importlib.import_module(mod_name)
     vals = {k: v for k, v in row["values"].items() if k != "description" and not k.startswith("!")}
-    unknown = sorted(set(vals) - set(CAMPAIGN1_COLUMNS))
+    unknown = sorted(set(vals) - set(cli.TABLE_DEFAULTS))
     if unknown:
         raise SlurmError(f"table line {row['line']}: column(s) {unknown} are not read by {script_name}; "
-                         f"allowed: {', '.join(CAMPAIGN1_COLUMNS)}")
+                         f"allowed: {', '.join(cli.TABLE_DEFAULTS)}")
     try:
         v = {k: eval(x, dict(math.__dict__)) for k, x in vals.items()}  # as readParamsFromTable does
     except Exception as exc:
         raise SlurmError(f"table line {row['line']}: a value does not evaluate ({exc})") from None
-    paths = [p for p in str(v.get("path") or "SHH").split(",") if p]
+    kw = {} if family is None else dict(family=family)
+    parser = cli.build_parser(**kw)
+
+    def refuse(msg):
+        raise ValueError(msg)
+    parser.error = refuse                       # a parse error is a refusal, not an exit
     try:
-        for p in paths:
-            run_config(p, v.get("e", 0.79), v.get("mode", "quick"), frequency_hz=v.get("frequency") or None,
-                       cycles=v.get("cycles") or None, n=v.get("n") or None,
-                       ramp_cycles=v.get("ramp_cycles", RAMP_CYCLES), boundary=v.get("boundary", "periodic") or "periodic")
-    except ValueError as exc:
+        args = parser.parse_args(cli.table_argv(types.SimpleNamespace(**{**cli.TABLE_DEFAULTS, **v})))
+        return cli.configs_of(args, **kw)
+    except (ValueError, TypeError) as exc:
         raise SlurmError(f"table line {row['line']} ({row['description']}): {script_name} would refuse it: {exc}") from None
 
 
@@ -213,7 +226,28 @@ def _active_tasks(job_id) -> list:
     return [ln.split() for ln in cp.stdout.splitlines() if ln.strip()] if cp.returncode == 0 else []
 
 
-def submit(table, script, logs=None, time_s=24 * 3600.0, mem_mb=2000, summary=None, dry_run=False,
+def requests(script_name, rows, cfgs, time_s=None, mem_mb=None) -> tuple:
+    """(wall s, memory MB, per-row estimates) of the array: time_s and mem_mb as given, else
+    estimated per row (studies.slurm_estimate) for the campaign-1 scripts and the largest taken,
+    else DEFAULT_TIME_S / DEFAULT_MEM_MB; a row's max_wall caps its time."""
+    from studies import slurm_estimate
+    est = []
+    for r, c in zip(rows, cfgs):
+        mw = float(r["values"].get("max_wall", 0) or 0) or None
+        if c and script_name in CAMPAIGN1_SCRIPTS:
+            out = r["values"].get("out", "").strip("'\"") or None
+            e = slurm_estimate.row_request(c, row_threads(r), out, mw)
+        else:
+            e = dict(time_s=row_wall_s(r, DEFAULT_TIME_S), mem_mb=DEFAULT_MEM_MB, pps_source="defaults (not a campaign-1 row)")
+        est.append(dict(line=r["line"], **e))
+    wall = float(time_s) if time_s is not None else max(e["time_s"] for e in est)
+    if time_s is not None:
+        wall = max(row_wall_s(r, time_s) for r in rows)
+    mem = int(mem_mb) if mem_mb is not None else max(e["mem_mb"] for e in est)
+    return wall, mem, est
+
+
+def submit(table, script, logs=None, time_s=None, mem_mb=None, summary=None, dry_run=False,
            workdir=None) -> dict:
     table, script = Path(table), Path(script)
     if not table.is_file():
@@ -221,9 +255,10 @@ def submit(table, script, logs=None, time_s=24 * 3600.0, mem_mb=2000, summary=No
     if not script.is_file():
         raise SlurmError(f"script: {script} does not exist")
     rows = read_table(table)
+    cfgs = []
     for r in rows:  # refuse a bad row before anything is written
         row_threads(r)
-        check_row(script.name, r)
+        cfgs.append(check_row(script.name, r))
     logs = Path(logs) if logs else Path("results") / "slurm" / table.stem
     workdir = Path(workdir or os.getcwd()).resolve()
     if not dry_run:
@@ -234,7 +269,7 @@ def submit(table, script, logs=None, time_s=24 * 3600.0, mem_mb=2000, summary=No
             if live:
                 raise SlurmError(f"{table}: the submission {rec['array_job_id']} ({old}) still has {len(live)} "
                                  "task(s) pending or running; wait, or scancel it first")
-    wall = max(row_wall_s(r, time_s) for r in rows)
+    wall, mem_mb, est = requests(script.name, rows, cfgs, time_s, mem_mb)
     text = array_script(table, script, rows, logs, wall, mem_mb, workdir)
     if summary is None:
         summary = SUMMARIZERS.get(script.name)
@@ -246,7 +281,7 @@ def submit(table, script, logs=None, time_s=24 * 3600.0, mem_mb=2000, summary=No
                script=str(script.resolve()), workdir=str(workdir), logs=str(logs.resolve()),
                rows=[dict(task=i, line=r["line"], description=r["description"], threads=row_threads(r))
                      for i, r in enumerate(rows)],
-               time_limit=_hms(wall), mem_mb=int(mem_mb), summary_command=summary or None,
+               time_limit=_hms(wall), mem_mb=int(mem_mb), estimates=est, summary_command=summary or None,
                submitted_utc=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"))
     if dry_run:
         rec["sbatch_script"] = text
@@ -306,8 +341,9 @@ def main(argv=None):
     s.add_argument("table")
     s.add_argument("script")
     s.add_argument("--logs", default=None, help="row logs and records (default results/slurm/<table>)")
-    s.add_argument("--time", default="24:00:00", help="wall time per task, H:MM:SS, for rows without max_wall")
-    s.add_argument("--mem", type=int, default=2000, help="memory per task, MB (default 2000)")
+    s.add_argument("--time", default=None, help="wall time per task, H:MM:SS (default: estimated from the rows, "
+                                                "studies.slurm_estimate; 24 h for other scripts)")
+    s.add_argument("--mem", type=int, default=None, help="memory per task, MB (default: estimated; 2000 for other scripts)")
     g = s.add_mutually_exclusive_group()
     g.add_argument("--summary", default=None, help="the summary command (default: the campaign's summarizer)")
     g.add_argument("--no-summary", action="store_true")
@@ -318,15 +354,18 @@ def main(argv=None):
     a = ap.parse_args(argv)
     try:
         if a.cmd == "submit":
-            try:
-                h, m, sec = (int(v) for v in a.time.split(":"))
-            except ValueError:
-                raise SlurmError(f"--time = {a.time!r}: expected H:MM:SS") from None
-            if not 0 < h * 3600 + m * 60 + sec:
-                raise SlurmError(f"--time = {a.time}: must be > 0")
-            if not 100 <= a.mem <= 10 ** 7:
+            t_s = None
+            if a.time is not None:
+                try:
+                    h, m, sec = (int(v) for v in a.time.split(":"))
+                except ValueError:
+                    raise SlurmError(f"--time = {a.time!r}: expected H:MM:SS") from None
+                t_s = h * 3600 + m * 60 + sec
+                if not 0 < t_s:
+                    raise SlurmError(f"--time = {a.time}: must be > 0")
+            if a.mem is not None and not 100 <= a.mem <= 10 ** 7:
                 raise SlurmError(f"--mem = {a.mem}: out of range [100, 1e7] MB")
-            rec = submit(a.table, a.script, a.logs, h * 3600 + m * 60 + sec, a.mem,
+            rec = submit(a.table, a.script, a.logs, t_s, a.mem,
                          "" if a.no_summary else a.summary, a.dry_run)
             if a.dry_run:
                 print(rec.pop("sbatch_script"), end="")

@@ -2,6 +2,7 @@
 yade module is loaded and YADE's builtin O exists. From plain /usr/bin/python3, yade is not
 imported by asking."""
 import builtins
+import os
 import sys
 
 
@@ -24,6 +25,17 @@ def entry(main, *args, **kwargs):
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr, flush=True)
         sys.exit(2)
+
+
+def read_table_row(defaults):
+    """The yade-batch row of this job (yade.params.table, the columns read with these defaults:
+    utils.readParamsFromTable), or None outside a batch."""
+    from yade import utils
+    utils.readParamsFromTable(noTableOk=True, **defaults)
+    from yade.params import table
+    if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
+        return None
+    return table
 
 
 def script_argv(argv, table_argv):

@@ -105,7 +105,8 @@ def test_table_on_slurm_with_a_requeued_task_resumes_bitwise(local_slurm, monkey
 
 def test_bad_submissions_are_refused_with_the_reason(tmp_path, monkeypatch):
     """No Slurm reachable, a table row with a missing value, a bad !THREADS, a row the study
-    would refuse (an unknown path; a column it does not read), a missing script: each a
+    would refuse (an unknown path; a column it does not read; for campaigns 2 and 3 and the
+    repose scene a value out of range and an unknown column), a missing script: each a
     SlurmError naming it; nothing is written for a refused table."""
     t = tmp_path / "t.table"
     t.write_text("description a\nx 1\ny\n")
@@ -120,6 +121,13 @@ def test_bad_submissions_are_refused_with_the_reason(tmp_path, monkeypatch):
     t.write_text("description path e mode cyclez\nbad 'SHH' 0.79 'quick' 5\n")
     with pytest.raises(slurm.SlurmError, match=r"\['cyclez'\] are not read by rayleigh.py"):
         slurm.submit(t, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs", dry_run=True)
+    for script, row, why in (("large_strain.py", "programme amplitude_pct\nbad 'cyclic' 500", r"amplitude: must be in"),
+                             ("reconsolidation.py", "specimen rate\nbad 'mono' -1", r"rate: must be > 0"),
+                             ("angle_of_repose.py", "campaign n\nbad 7 100", r"campaign: must be 1, 2 or 3"),
+                             ("large_strain.py", "programmez\nbad 1", r"\['programmez'\] are not read")):
+        t.write_text("description " + row + "\n")      # campaigns 2, 3 and the repose scene: their own checks
+        with pytest.raises(slurm.SlurmError, match=why):
+            slurm.submit(t, ROOT / "studies" / script, logs=tmp_path / "logs", dry_run=True)
     with pytest.raises(slurm.SlurmError, match="script"):
         slurm.submit(t, tmp_path / "none.py", logs=tmp_path / "logs", dry_run=True)
     t.write_text("description path e mode cycles\nok 'SHH' 0.79 'quick' 5\n")
@@ -129,3 +137,24 @@ def test_bad_submissions_are_refused_with_the_reason(tmp_path, monkeypatch):
     assert not (tmp_path / "logs2").exists()
     rec = slurm.submit(t, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs3", dry_run=True)
     assert "#SBATCH --array=0-0" in rec["sbatch_script"] and "YADE_BATCH=" in rec["sbatch_script"]
+
+
+def test_requests_are_estimated_from_a_measured_run(tmp_path):
+    """No --time or --mem: the request of a campaign-1 row comes from the throughput an earlier run
+    in the row's out folder measured (studies.slurm_estimate). The estimated steps are the run's
+    own (dt from Eq. 3.23 re-derived, within 1e-9), and the time asked for covers the measured run
+    of the same row with the margin: measured <= request <= 2 x measured + 15 min + rounding.
+    Needs no Slurm (a dry run)."""
+    from studies.campaign1.config import run_config
+    from studies.campaign1.run import run_path
+    out, cache = tmp_path / "out", tmp_path / "cache"
+    s = run_path(run_config("SHH", 0.79, n=400, cycles=1.0, cache_dir=str(cache)), out, figures=False, quiet=True)
+    table = tmp_path / "one.table"
+    table.write_text("description  path  e  mode  cycles  n  out  cache  !THREADS\n"
+                     f"SHH_one  'SHH'  0.79  'quick'  1  400  '{out}'  '{cache}'  1\n")
+    rec = slurm.submit(table, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs", dry_run=True)
+    est = rec["estimates"][0]
+    assert est["pps_source"] == str(out / s["label"] / "summary.json")
+    assert abs(est["steps"] / s["steps"] - 1) < 1e-9 * s["steps"] + 1.0 / s["steps"], (est["steps"], s["steps"])
+    assert s["wall_time_s"] <= est["time_s"] <= 2 * s["wall_time_s"] + 900 + 60, (s["wall_time_s"], est["time_s"])
+    assert rec["mem_mb"] >= 450 and f"--mem={rec['mem_mb']}M" in rec["sbatch_script"]

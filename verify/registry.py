@@ -41,7 +41,7 @@ EXPECTED_PARTS = {
     "isostatic": ("theory",),
     "wavepaths": ("theory",),
     "crossengine": ("main",),
-    "crosslammps": ("main", "cycle"),
+    "crosslammps": ("main", "cycle", "path"),
     "hardcases": ("main",),
     "speed": ("main",),
     "walls": ("main",),
@@ -50,7 +50,7 @@ EXPECTED_PARTS = {
 THEORY_MODULES = ("verify.restitution_theory", "verify.timestep_theory", "verify.inertial",
                   "verify.isostatic", "verify.wavepaths")
 # Modules written by others (engine side).  Import failures are recorded, not raised.
-OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls", "verify.crosslammps"]
+OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls", "verify.crosslammps", "verify.crosslammps_path"]
 
 _REGISTRY: dict = {}          # name -> {part: {"fn", "description", "module"}}
 _UNAVAILABLE: dict = {}       # module name -> reason

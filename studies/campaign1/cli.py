@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from studies.campaign1.config import BOUNDARIES, FAMILIES, SPECIMEN_SEED, run_co
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
-from studies.yade_host import entry, in_yade, wait_if_batch
+from studies.yade_host import entry, in_yade, read_table_row, wait_if_batch
 
 
 def build_parser(family=None):
@@ -114,17 +113,23 @@ def configs_from_args(args, family=None):
     return cfgs
 
 
+configs_of = configs_from_args    # the name every study CLI gives it (studies.slurm checks table rows so)
+
+
+# the columns a yade-batch table may give, with their defaults (0 or '' keeps the mode's default)
+TABLE_DEFAULTS = dict(path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0, out="", seed=SPECIMEN_SEED, threads=1,
+                      n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="periodic")
+
+
 def _yade_table_argv():
-    """Parameters of a yade-batch job (utils.readParamsFromTable, yade.params.table) as CLI
-    options. Without a table (YADE_BATCH unset) the defaults are inert and the script's own
-    command line is used."""
-    from yade import utils
-    utils.readParamsFromTable(noTableOk=True, path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0,
-                              out="", seed=SPECIMEN_SEED, threads=1, n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0,
-                              cache="", specimen="", boundary="periodic")
-    from yade.params import table
-    if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
-        return None
+    """Parameters of a yade-batch job (yade.params.table) as CLI options; None outside a batch
+    (the script's own command line is used)."""
+    table = read_table_row(TABLE_DEFAULTS)
+    return None if table is None else table_argv(table)
+
+
+def table_argv(table):
+    """A table row (attributes named as TABLE_DEFAULTS) as the script's options."""
     argv = ["--" + table.mode, "--e", repr(float(table.e)), "--seed", str(int(table.seed)),
             "--threads", str(int(table.threads)), "--ramp-cycles", repr(float(table.ramp_cycles))]
     # optional columns: 0 or '' keeps the mode's default

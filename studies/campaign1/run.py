@@ -113,8 +113,11 @@ class PathStudy(runner.Study):
         return s
 
 
-def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=None, progress_every=1.0):
-    """Runs one path (cfg from config.run_config) into out_root/<label>/; returns the summary dict."""
+def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=None, progress_every=1.0,
+             initial_history=True):
+    """Runs one path (cfg from config.run_config) into out_root/<label>/; returns the summary dict.
+    initial_history=False starts with the specimen's tangential springs and rolling moments at zero
+    (as a LAMMPS data file must: studies.peers.lammps_path)."""
     t_wall0 = time.perf_counter()
     # the specimen: --specimen FILE as given, otherwise the target-e specimen (made on first use)
     spec, state0, spec_path = run_specimen(cfg, quiet)
@@ -127,6 +130,11 @@ def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=Non
                   f"{cfg['e_label']:g} is only a label of this run")
         log("[warning] " + warn_e, quiet)
     sim = make_simulation(spec, state0, cfg["threads"])
+    if not initial_history:
+        st = sim.get_state()
+        for k in ("pair_tangential_force_N", "pair_rolling_moment_Nm"):
+            st[k] = np.zeros_like(np.asarray(st[k]))
+        sim.set_state(st)
     study = PathStudy(cfg, spec_path, spec_sha, e_spec, warn_e, figures, quiet, t_wall0)
     f, T_out, dt = cfg["frequency_hz"], cfg["output_interval_s"], float(sim.dt_s)
     opc = study.outputs_per_cycle

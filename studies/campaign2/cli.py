@@ -5,14 +5,13 @@ range. Amplitudes are given in percent: --amplitude 0.5 is 0.5 % strain."""
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
 from studies import runner
 from studies.campaign2.config import run_config
 from studies.campaign2.run import run_shear
-from studies.yade_host import entry, script_argv, wait_if_batch
+from studies.yade_host import entry, read_table_row, script_argv, wait_if_batch
 
 
 def build_parser():
@@ -65,15 +64,20 @@ def build_parser():
     return ap
 
 
+# the columns a yade-batch table may give, with their defaults (0 or '' keeps the default)
+TABLE_DEFAULTS = dict(programme="monotonic", amplitude_pct=0.0, frequency_hz=0.0, rate=0.0, boundary="walls",
+                      allow_over_limit=0, mode="quick", cycles=0.0, out="", threads=1, n=0, seed=0, young=0.0,
+                      max_wall=0.0, prep_mu=-1.0)
+
+
 def _yade_table_argv():
-    """A yade-batch row's columns as options (0 or '' keeps the default); None outside a batch."""
-    from yade import utils
-    utils.readParamsFromTable(noTableOk=True, programme="monotonic", amplitude_pct=0.0, frequency_hz=0.0,
-                              rate=0.0, boundary="walls", allow_over_limit=0, mode="quick", cycles=0.0, out="",
-                              threads=1, n=0, seed=0, young=0.0, max_wall=0.0, prep_mu=-1.0)
-    from yade.params import table
-    if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
-        return None
+    """A yade-batch row's columns as options; None outside a batch."""
+    table = read_table_row(TABLE_DEFAULTS)
+    return None if table is None else table_argv(table)
+
+
+def table_argv(table):
+    """A table row (attributes named as TABLE_DEFAULTS) as the script's options."""
     argv = ["--" + table.programme, "--" + table.mode, "--boundary", table.boundary, "--threads",
             str(int(table.threads)), "--seed", str(int(table.seed))]
     if int(table.allow_over_limit):
@@ -100,6 +104,11 @@ def config_from_args(a):
                       frequency_hz=a.frequency, rate_per_s=a.rate, mode=a.mode, boundary=a.boundary,
                       cycles=a.cycles, n=a.n, seed=a.seed, threads=a.threads, allow_over_limit=a.allow_over_limit,
                       young_Pa=a.young, prep_mu=a.prep_mu, gamma_max=None if a.strain is None else a.strain / 100, max_wall_s=a.max_wall, specimen=a.specimen)
+
+
+def configs_of(a):
+    """The validated configurations the options would run (none for --report)."""
+    return [] if a.report else [config_from_args(a)]
 
 
 def main(argv=None):

@@ -5,13 +5,12 @@ allowed range."""
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
 from studies import runner
 from studies.campaign3 import config as C3
-from studies.yade_host import entry, script_argv, wait_if_batch
+from studies.yade_host import entry, read_table_row, script_argv, wait_if_batch
 
 
 def build_parser():
@@ -52,13 +51,19 @@ def build_parser():
     return ap
 
 
+# the columns a yade-batch table may give, with their defaults (0 or '' keeps the default)
+TABLE_DEFAULTS = dict(specimen="mono", mode="quick", rate=0.0, branches="all", worker=0, workers=1, out="", threads=1,
+                      seed=0, prep_mu=-1.0)
+
+
 def _yade_table_argv():
-    from yade import utils
-    utils.readParamsFromTable(noTableOk=True, specimen="mono", mode="quick", rate=0.0, branches="all", worker=0,
-                              workers=1, out="", threads=1, seed=0, prep_mu=-1.0)
-    from yade.params import table
-    if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
-        return None
+    """A yade-batch row's columns as options; None outside a batch."""
+    table = read_table_row(TABLE_DEFAULTS)
+    return None if table is None else table_argv(table)
+
+
+def table_argv(table):
+    """A table row (attributes named as TABLE_DEFAULTS) as the script's options."""
     argv = ["--specimen", table.specimen, "--" + table.mode, "--branches", str(table.branches), "--worker",
             str(int(table.worker)), "--workers", str(int(table.workers)), "--threads", str(int(table.threads)),
             "--seed", str(int(table.seed))]
@@ -71,15 +76,21 @@ def _yade_table_argv():
     return argv
 
 
-def main(argv=None):
-    a = build_parser().parse_args(script_argv(argv, _yade_table_argv))
+def configs_of(a):
+    """The validated campaign configuration the options would run (its first branch checked too)."""
     if a.rate is not None and not a.rate > 0:
         raise ValueError(f"rate: must be > 0 1/s (the top wall compresses), found {a.rate!r}")
     if a.target is not None and not a.target > 0:
         raise ValueError(f"target: sigma'_v must be > 0 kPa (compression-positive), found {a.target!r}")
     ccfg = C3.campaign_config(a.specimen, a.mode, seed=a.seed, threads=a.threads, frequency_hz=a.frequency,
                               max_cycles=a.max_cycles, prep_mu=a.prep_mu, young_Pa=a.young, n=a.n)
-    C3.branch_config(ccfg, 1, rate_per_s=a.rate, target_kPa=a.target)     # refuse bad input before any work
+    C3.branch_config(ccfg, 1, rate_per_s=a.rate, target_kPa=a.target)
+    return [ccfg]
+
+
+def main(argv=None):
+    a = build_parser().parse_args(script_argv(argv, _yade_table_argv))
+    ccfg = configs_of(a)[0]     # refuse bad input before any work
     out = Path(a.out) if a.out else ROOT / "results" / "campaign3" / a.mode
     from studies.campaign3 import campaign
     if a.summary:

@@ -98,10 +98,12 @@ def _lammps_cell(cell_H_m):
     return dict(lx=H[0, 0], ly=H[1, 1], lz=H[2, 2], xy=H[0, 1], xz=H[0, 2], yz=H[1, 2])
 
 
-def write_data(path, positions_m, radii_m, cell_H_m, density_kg_m3, triclinic: bool = True) -> Path:
+def write_data(path, positions_m, radii_m, cell_H_m, density_kg_m3, triclinic: bool = True,
+               velocities_m_per_s=None, spins_rad_per_s=None) -> Path:
     """A LAMMPS data file (atom_style sphere, triclinic periodic cell), atoms wrapped into it.
     triclinic=False writes an orthogonal box (LIGGGHTS 3.8 makes no ghost atoms in a triclinic
-    one), refused for a tilted cell."""
+    one), refused for a tilted cell. velocities_m_per_s and spins_rad_per_s, if given, go to a
+    Velocities section (atom ids are the rows + 1)."""
     x = np.asarray(positions_m, float)
     r = np.asarray(radii_m, float)
     if np.ptp(r) > 1e-12 * r.max():
@@ -121,18 +123,26 @@ def write_data(path, positions_m, radii_m, cell_H_m, density_kg_m3, triclinic: b
              "", "Atoms # sphere", ""]
     lines += [f"{k + 1} 1 {2 * r[k]:.17g} {density_kg_m3:.17g} {xw[k, 0]:.17g} {xw[k, 1]:.17g} {xw[k, 2]:.17g}"
               for k in range(len(r))]
+    if velocities_m_per_s is not None or spins_rad_per_s is not None:
+        v = np.zeros_like(x) if velocities_m_per_s is None else np.asarray(velocities_m_per_s, float)
+        w = np.zeros_like(x) if spins_rad_per_s is None else np.asarray(spins_rad_per_s, float)
+        lines += ["", "Velocities", ""]
+        lines += [f"{k + 1} " + " ".join(f"{c:.17g}" for c in (*v[k], *w[k])) for k in range(len(r))]
     path = Path(path)
     path.write_text("\n".join(lines) + "\n")
     return path
 
 
-def _setup(law: dict, data_file: str, dt_s: float, skin_fraction: float = 0.15, rolling: bool = True) -> list:
+def _setup(law: dict, data_file: str, dt_s: float, skin_fraction: float = 0.15, rolling: bool = True,
+           twisting: bool = True) -> list:
     """The lines every deck starts with: SI units, the periodic specimen, the neighbour list with
     engine_ext's skin (skin_fraction of the diameter), the mapped law and the timestep.
-    rolling=False drops the rolling and twisting springs (the engine's rolling slot off)."""
+    rolling=False drops the rolling and twisting springs (the engine's rolling slot off);
+    twisting=False drops the twisting spring only."""
     L = law
-    rolling_part = (f"rolling sds {L['k_roll_N_per_m']:.17g} 0.0 {L['mu_rolling']:.17g} "
-                    f"twisting sds {L['k_twist_Nm_per_rad']:.17g} 0.0 {L['mu_twist_m']:.17g} ") if rolling else ""
+    rolling_part = (f"rolling sds {L['k_roll_N_per_m']:.17g} 0.0 {L['mu_rolling']:.17g} " +
+                    (f"twisting sds {L['k_twist_Nm_per_rad']:.17g} 0.0 {L['mu_twist_m']:.17g} " if twisting else "")
+                    ) if rolling else ""
     return [
         "units si", "atom_style sphere", "atom_modify map array", "boundary p p p",
         "newton on", "comm_modify vel yes",
@@ -208,7 +218,7 @@ def run_deck(workdir, text: str, ranks: int = 1, timeout_s: float = 1800, name: 
              exe: str | None = None) -> dict:
     """Runs a deck in workdir with lmp (or exe: liggghts takes the same command line); returns the
     last timed loop (wall_s, steps, atoms, pps), the thermo rows of the last run, and the log
-    path. Raises LammpsRunError with the log's tail."""
+    path; `loops` lists every timed loop. Raises LammpsRunError with the log's tail."""
     exe = exe or LMP
     if shutil.which(exe) is None:
         raise LammpsRunError(f"executable {exe!r} not found (Debian packages lammps, liggghts)")
@@ -225,14 +235,24 @@ def run_deck(workdir, text: str, ranks: int = 1, timeout_s: float = 1800, name: 
     except subprocess.TimeoutExpired:
         raise LammpsRunError(f"{exe} timed out after {timeout_s} s in {workdir}")
     log = (workdir / "log.lammps").read_text() if (workdir / "log.lammps").exists() else ""
-    loops = _LOOP.findall(log)
-    if cp.returncode != 0 or not loops:
+    if cp.returncode != 0 or not _LOOP.findall(log):
         raise LammpsRunError(f"{exe} exited with {cp.returncode} in {workdir}: {(log or cp.stderr)[-1500:]}")
+    return dict(log_result(workdir / "log.lammps"), process_wall_s=time.perf_counter() - t0)
+
+
+def log_result(log_path) -> dict:
+    """From a LAMMPS log (run here, or by srun/mpirun elsewhere): the last timed loop (wall_s,
+    ranks, steps, atoms, pps), every loop, the thermo rows of the last run, the log path."""
+    log = Path(log_path).read_text()
+    loops = _LOOP.findall(log)
+    if not loops:
+        raise LammpsRunError(f"{log_path}: no timed loop (the run did not finish)")
     wall, procs, steps, atoms = loops[-1]
     wall, steps, atoms = float(wall), int(steps), int(atoms)
     return dict(wall_s=wall, ranks=int(procs), steps=steps, atoms=atoms,
-                pps=atoms * steps / wall if wall > 0 else float("nan"),
-                process_wall_s=time.perf_counter() - t0, thermo=_last_thermo(log), log=str(workdir / "log.lammps"))
+                loops=[dict(wall_s=float(a), steps=int(c), atoms=int(d)) for a, _, c, d in loops],
+                pps=atoms * steps / wall if wall > 0 else float("nan"), process_wall_s=float("nan"),
+                thermo=_last_thermo(log), log=str(log_path))
 
 
 def _last_thermo(log: str):

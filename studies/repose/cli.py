@@ -5,7 +5,6 @@ the allowed range."""
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
@@ -13,7 +12,7 @@ from studies import runner
 from studies.repose import report
 from studies.repose.config import SWEEP_MU_ROLLING, THESIS_ANGLE_DEG, run_config
 from studies.repose.run import run_scene
-from studies.yade_host import entry, script_argv, wait_if_batch
+from studies.yade_host import entry, read_table_row, script_argv, wait_if_batch
 
 
 def build_parser():
@@ -58,15 +57,19 @@ def build_parser():
     return ap
 
 
+# the columns a yade-batch table may give, with their defaults (0 or '' keeps the default)
+TABLE_DEFAULTS = dict(campaign=1, mu_rolling=-1.0, seed=0, mode="quick", out="", cylinder_ratio=0.0,
+                      stiffness_number=0.0, n=0, max_wall=0.0, threads=1, drop_gravity_fraction=0.0)
+
+
 def _yade_table_argv():
-    """A yade-batch row's columns as options (0 or '' keeps the default); None outside a batch."""
-    from yade import utils
-    utils.readParamsFromTable(noTableOk=True, campaign=1, mu_rolling=-1.0, seed=0, mode="quick", out="",
-                              cylinder_ratio=0.0, stiffness_number=0.0, n=0, max_wall=0.0, threads=1,
-                              drop_gravity_fraction=0.0)
-    from yade.params import table
-    if not utils.runningInBatch() or not os.environ.get("YADE_BATCH"):
-        return None
+    """A yade-batch row's columns as options; None outside a batch."""
+    table = read_table_row(TABLE_DEFAULTS)
+    return None if table is None else table_argv(table)
+
+
+def table_argv(table):
+    """A table row (attributes named as TABLE_DEFAULTS) as the script's options."""
     argv = ["--" + table.mode, "--campaign", str(int(table.campaign)), "--seed", str(int(table.seed)),
             "--threads", str(int(table.threads))]
     if float(table.mu_rolling) >= 0:
@@ -81,16 +84,27 @@ def _yade_table_argv():
     return argv
 
 
+def _cfg_for(a, mu_rolling, seed=None):
+    return run_config(campaign=a.campaign, mode=a.mode, mu=a.mu, mu_rolling=mu_rolling, seed=a.seed if seed is None
+                      else seed, n=a.n, cylinder_ratio=a.cylinder_ratio, stiffness_number=a.stiffness_number,
+                      lift_speed_m_per_s=a.lift_speed, drop_gravity_fraction=a.drop_gravity_fraction,
+                      threads=a.threads, max_wall_s=a.max_wall)
+
+
+def configs_of(a):
+    """The validated configurations the options would run (none for --report)."""
+    if a.report:
+        return []
+    return [_cfg_for(a, v) for v in a.sweep] if a.calibrate else [_cfg_for(a, a.mu_rolling)]
+
+
 def main(argv=None):
     a = build_parser().parse_args(script_argv(argv, _yade_table_argv))
     out = Path(a.out) if a.out else ROOT / "results" / "angle_of_repose" / a.mode
     resume = runner.resume_mode(a)
 
     def cfg_for(mu_rolling, seed=a.seed):
-        return run_config(campaign=a.campaign, mode=a.mode, mu=a.mu, mu_rolling=mu_rolling, seed=seed, n=a.n,
-                          cylinder_ratio=a.cylinder_ratio, stiffness_number=a.stiffness_number,
-                          lift_speed_m_per_s=a.lift_speed, drop_gravity_fraction=a.drop_gravity_fraction,
-                          threads=a.threads, max_wall_s=a.max_wall)
+        return _cfg_for(a, mu_rolling, seed)
 
     result = None
     if a.report:
