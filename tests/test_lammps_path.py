@@ -88,6 +88,25 @@ def test_rayleigh_path_ramp_end_and_liquefaction_stop(cache, tmp_path):
     assert off < 6e-2, off
 
 
+def test_no_ramp_cell_follows_the_engines_step_maps(cache, tmp_path):
+    """Without a ramp the cosine component (Rayleigh gamma_zx) would start at its amplitude; the
+    engine moves its cell by step maps F(t + dt) F(t)^-1, so its cell is F(t) F(0)^-1 H0. The
+    deck's box, read back, equals the engine's cell at every output to 1e-12 (F entries)."""
+    cfg = run_config("Rayleigh_RSN1", 0.79, n=400, cycles=1.0, ramp_cycles=0.0, cache_dir=str(cache))
+    man = lammps_path.export(cfg, tmp_path / "deck", cycles=0.05)
+    lammps_path.run(tmp_path / "deck", figures=False)
+    lmp = _read_series(tmp_path / "deck" / cfg["label"])
+    sim = lammps_path.engine_simulation(tmp_path / "deck")
+    H0_inv = np.linalg.inv(np.asarray(man["cell_H0_m_engine"]))
+    for k, st in enumerate(lmp["step"]):
+        sim.run(int(st) - int(sim.step_count))
+        F = np.asarray(sim.cell_H_m) @ H0_inv
+        got = np.array([[np.exp(-lmp["exx"][k]), 0, lmp["gzx"][k]], [lmp["gxy"][k], np.exp(-lmp["eyy"][k]), lmp["gyz"][k]],
+                        [0, 0, np.exp(-lmp["ezz"][k])]])
+        assert np.abs(got - F).max() < 1e-12, (st, got, F)
+    assert abs(lmp["gzx"][-1]) > 1e-5                     # the cell did move
+
+
 def test_refusals(cache, tmp_path):
     """A walled scene, and a tiling out of range, are refused naming the parameter."""
     with pytest.raises(lammps_path.DeckExportError, match="boundary"):

@@ -148,10 +148,10 @@ def test_requests_are_estimated_from_a_measured_run(tmp_path):
     from studies.campaign1.config import run_config
     from studies.campaign1.run import run_path
     out, cache = tmp_path / "out", tmp_path / "cache"
-    s = run_path(run_config("SHH", 0.79, n=400, cycles=1.0, cache_dir=str(cache)), out, figures=False, quiet=True)
+    s = run_path(run_config("SHH", 0.79, n=400, cycles=0.5, cache_dir=str(cache)), out, figures=False, quiet=True)
     table = tmp_path / "one.table"
     table.write_text("description  path  e  mode  cycles  n  out  cache  !THREADS\n"
-                     f"SHH_one  'SHH'  0.79  'quick'  1  400  '{out}'  '{cache}'  1\n")
+                     f"SHH_one  'SHH'  0.79  'quick'  0.5  400  '{out}'  '{cache}'  1\n")
     rec = slurm.submit(table, ROOT / "studies" / "rayleigh.py", logs=tmp_path / "logs", dry_run=True)
     est = rec["estimates"][0]
     assert est["pps_source"] == str(out / s["label"] / "summary.json")

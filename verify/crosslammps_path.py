@@ -10,10 +10,11 @@ p'0 for the deviatoric stress, with s_lmp the virial stress mapped back to engin
 the first 10 % of the cycle and over the cycle; and the same for engine_ext against itself
 from positions perturbed by 1e-12 (the chaotic floor).
 
-Variants: the full law; rolling and twisting off in both (LAMMPS caps the two apart, the
-thesis one moment, Eq. 3.21; its rolling radius is R_eff, the thesis's the lever arms); and then
-also mu = 1e3 in both (no Coulomb sliding: LAMMPS projects and rescales the tangential spring,
-engine_ext rotates it rigidly and caps it).
+Variants: the full law; twisting off in both (LAMMPS caps rolling and twisting apart, the thesis
+one moment, Eq. 3.21); rolling and twisting off (its rolling radius is R_eff, the thesis's the
+lever arms); and then also mu = 1e3 in both (no Coulomb sliding: LAMMPS projects and rescales
+the tangential spring, engine_ext rotates it rigidly and caps it). Without a ramp the engine's
+cell is F(t) F(0)^-1 H0 (it moves by step maps), and the deck follows it.
 """
 from __future__ import annotations
 
@@ -89,12 +90,12 @@ def crosslammps_path(quick):
         res = {name: path_variant(cfg, tmp, **kw) for name, kw in VARIANTS}
     full = res["full law"]
     figs = {f"{name} | {k}": v for name, r in res.items() for k, v in r.items()}
-    off = res["rolling and twisting off"]
+    off = res["twisting off"]
     asserts = [
-        dict(name="rolling and twisting off in both, one cycle: deviatoric stress, engine_ext against LAMMPS, / p'0",
+        dict(name="twisting off in both, one cycle: deviatoric stress, engine_ext against LAMMPS, / p'0",
              value=off["cycle_max_dev_diff_over_p0"], tolerance=0.02, ok=off["cycle_max_dev_diff_over_p0"] <= 0.02),
         dict(name="full law, one cycle: deviatoric stress, engine_ext against LAMMPS, / p'0",
-             value=full["cycle_max_dev_diff_over_p0"], tolerance=0.3, ok=full["cycle_max_dev_diff_over_p0"] <= 0.3),
+             value=full["cycle_max_dev_diff_over_p0"], tolerance=0.1, ok=full["cycle_max_dev_diff_over_p0"] <= 0.1),
     ]
     md = [f"Rayleigh RSN = 1 at {cfg['frequency_hz']:g} Hz, full amplitude from t = 0 (no ramp), one cycle, {n} "
           "spheres, both engines from the deck's specimen with every spring at zero. Deviatoric stress, max over the "
@@ -103,10 +104,12 @@ def crosslammps_path(quick):
           "|---|---|---|---|---|"]
     md += [f"| {name} | {r['early_max_dev_diff_over_p0']:.2e} | {r['early_floor_over_p0']:.2e} | "
            f"{r['cycle_max_dev_diff_over_p0']:.2e} | {r['cycle_floor_over_p0']:.2e} |" for name, r in res.items()]
-    md += ["", "The difference is systematic (far above the floor over the first tenth) and it lies in the rolling "
-           "term: with the rolling and twisting springs off in both it falls to the level of the floor's late "
-           "values; twisting alone changes little. Without Coulomb sliding as well (mu = 1e3) it grows again: the "
-           "tangential springs, never capped, grow large, and the two engines carry them differently through the "
-           "rearrangement (LAMMPS projects and rescales, engine_ext rotates rigidly; studies.peers.lammps."
-           "LAW_DIFFERENCES)."]
+    md += ["", "Over the first tenth the full law's difference is far above the floor: systematic, a difference of "
+           "law. It lies mostly in the twisting term: with the twisting springs off in both it falls to about twice "
+           "the floor over the cycle. The thesis caps one moment, bending and twisting together, at mu_r R_r F_n "
+           "(Eq. 3.21); LAMMPS caps rolling at mu_r R_eff F_n and twisting at mu_tw F_n apart, so it lets a contact "
+           "carry more moment. Rolling off as well changes little more. Without Coulomb sliding (mu = 1e3) the "
+           "difference grows: the uncapped tangential springs grow large, and the engines carry them differently "
+           "through the rearrangement (LAMMPS projects and rescales, engine_ext rotates rigidly; "
+           "studies.peers.lammps.LAW_DIFFERENCES)."]
     return dict(figures=figs, assertions=asserts, markdown="\n".join(md))

@@ -99,6 +99,14 @@ def velocity_gradient(amp, phases, f, ramp_cycles, t, ramp_rate=None):
     return L
 
 
+def _initial_value(cfg, name):
+    """A shear component of the formula's F at t = 0 (studies.campaign1.paths): A sin(phase)
+    without a ramp, 0 with one."""
+    if cfg["ramp_cycles"] > 0:
+        return 0.0
+    return float(cfg["amplitudes"][name]) * math.sin(float(cfg["phases_rad"].get(name, 0.0)))
+
+
 def _check_scene(cfg, spec=None):
     walled = cfg.get("boundary", "periodic") != "periodic" or (
         spec is not None and (not all(spec.periodic) or len(getattr(spec, "walls", None) or ())))
@@ -160,10 +168,17 @@ def path_deck(cfg, law, dt_s, H0_eng, n_steps, n_out, p_liq_Pa, contacts_every=1
         lines += [f"variable dly equal {Lx0:.17g}*(v_eA-1.0)", f"variable rly equal {Lx0:.17g}*v_eA*v_ad",
                   f"variable dlz equal {Lz0:.17g}*(v_eB-1.0)", f"variable rlz equal -{Lz0:.17g}*v_eB*v_ad"]
         dims += ["y variable v_dly v_rly", "z variable v_dlz v_rlz"]
-    for tilt, var, Lref, name in (("xy", "G", Lx0, "gxy"), ("xz", "Y", Lz0, "gyz"), ("yz", "C", Lz0, "gzx")):
-        if not amp[name]:
+    # The engine moves the cell by step maps F(t + dt) F(t)^-1, so its cell is F(t) F(0)^-1 H0: without
+    # a ramp a cosine component does not start at its amplitude. The tilts of F F0^-1 (F0: the shears
+    # at t = 0; a(0) = 0 always): xy = G - G0, xz = Y - Y0 - C0 (G - G0), yz = C - C0 exp(a).
+    G0, Y0, C0 = (_initial_value(cfg, k) for k in ("gxy", "gyz", "gzx"))
+    tilts = (("xy", "gxy", Lx0, f"v_G-{G0:.17g}", "v_Gd"),
+             ("xz", "gyz", Lz0, f"v_Y-{Y0:.17g}-{C0:.17g}*(v_G-{G0:.17g})", f"v_Yd-{C0:.17g}*v_Gd"),
+             ("yz", "gzx", Lz0, f"v_C-{C0:.17g}*v_eA", f"v_Cd-{C0:.17g}*v_eA*v_ad"))
+    for tilt, name, Lref, value, rate in tilts:
+        if not amp[name] and not (tilt == "xz" and C0 and amp["gxy"]):
             continue
-        lines += [f"variable d{tilt} equal {Lref:.17g}*v_{var}", f"variable r{tilt} equal {Lref:.17g}*v_{var}d"]
+        lines += [f"variable d{tilt} equal {Lref:.17g}*({value})", f"variable r{tilt} equal {Lref:.17g}*({rate})"]
         dims.append(f"{tilt} variable v_d{tilt} v_r{tilt}")
     lines += [f"fix path all deform 1 {' '.join(dims)} remap v flip no"]
     lines += lammps._STRESS[:1] + [
@@ -271,6 +286,7 @@ def export(cfg, outdir, tile=1, contacts_every=1, cycles=None, quiet=False, roll
                twisting=bool(rolling and twisting), mu=mat["mu"], n_particles=len(r), n_particles_specimen=int(sim.n_particles),
                dt_s=dt, n_steps=n_steps, steps_per_output=n_out, contacts_every_outputs=int(contacts_every),
                ramp_end_step=None if jump is None else jump[0], cell_H0_m_engine=H0.tolist(), perm=list(PERM),
+
                specimen_file=str(spec_path), specimen_sha256=specimen_io.read_meta(str(spec_path))["checksum"]["hexdigest"],
                e_specimen=specimen_void_ratio(spec), law=law,
                law_differences=[dict(term=t, thesis=a, lammps=b) for t, a, b in lammps.LAW_DIFFERENCES + DECK_DIFFERENCES],
