@@ -14,7 +14,9 @@ image with LAMMPS axes (X, Y, Z) = engine (y, x, z): then H = F H0 is upper-tria
 lx = Ly0, ly = Lx0 exp(a), lz = Lz0 exp(-a), xy = g_xy Lx0, xz = g_yz Lz0, yz = g_zx Lz0.
 Velocities map as vectors, spins as axial vectors (omega_L = -P omega: the swap has det -1);
 the law is mirror-symmetric, so the mirrored run is the same physics. Everything read back is
-mapped to engine axes again (studies.peers.lammps_readback).
+mapped to engine axes again (studies.peers.lammps_readback). The engine moves its cell by step
+maps F(t + dt) F(t)^-1, so its cell is F(t) F(0)^-1 H0; so is the deck's (this differs from F
+only without a ramp, where a cosine component would start at its amplitude).
 
 Streaming. As in the cross-check (lammps.cycle_deck), the imposed field enters the contact
 velocities: `remap v`, velocities started on u = L (x - x_c) (L = dF/dt F^-1, x_c the box
