@@ -149,7 +149,7 @@ def write_run(deck_dir, res, out=None, figures=True, quiet=False) -> dict:
     from studies.campaign1 import figures as figs
     from studies.campaign1 import outputs
     from studies.campaign1.config import CAMPAIGN as C
-    from studies.campaign1.measures import COLUMNS, ROSE_CYCLES, PTTracker
+    from studies.campaign1.measures import COL, COLUMNS, ROSE_CYCLES, PTTracker
     deck_dir = Path(deck_dir)
     man = json.loads((deck_dir / MANIFEST).read_text())
     cfg = man["config"]
@@ -168,7 +168,7 @@ def write_run(deck_dir, res, out=None, figures=True, quiet=False) -> dict:
     pt = PTTracker(opc)
     for k in range(1, len(rows)):
         pt.update(rows, k, p0 / 1e3, cfg["liquefaction_p_Pa"] / 1e3)
-    liquefied = rows[-1][9] * 1e3 < cfg["liquefaction_p_Pa"]
+    liquefied = rows[-1][COL["p_kPa"]] * 1e3 < cfg["liquefaction_p_Pa"]
     stop = "liquefied" if liquefied else "max_cycles"
     roses = {}
     steps = sorted(dumps)
@@ -181,7 +181,7 @@ def write_run(deck_dir, res, out=None, figures=True, quiet=False) -> dict:
                 cycle=c, t_s=st * man["dt_s"], **rose(cm["normals"], cm["normal_force_N"]))
     if last_step in dumps:
         cm = contact_measures(dumps[last_step], man["n_particles"], C.mu, C.mu_rolling)
-        roses["final"] = dict(cycle=rows[-1][1], t_s=rows[-1][0], **rose(cm["normals"], cm["normal_force_N"]))
+        roses["final"] = dict(cycle=rows[-1][COL["cycle"]], t_s=rows[-1][COL["t_s"]], **rose(cm["normals"], cm["normal_force_N"]))
     title = "campaign 1 time series (LAMMPS): " + cfg["label"]
     lines = [f"engine: LAMMPS pair_style granular from {deck_dir / 'in.path'} (studies/peers/lammps_path.py), "
              f"{res['ranks']} MPI rank(s); read back in engine axes",
