@@ -160,6 +160,31 @@ def test_search_and_refusals_on_synthetic_curve():
         S.search_knob(0.55, evaluate, {}, [(0.0, 0.58), (1.0, 0.7), (2.0, 0.8)])
 
 
+def test_search_does_not_depend_on_other_trials_in_the_cache():
+    """The knobs a search visits, and the one it picks, are the same whatever trials the cache
+    already holds (here: all those of a search for another e); a held trial that the search
+    visits is taken from the cache, not run again."""
+    def curve(k):
+        return 0.566 + 0.16 * min(k, 1.0) + (0.09 * (1 - np.exp(-(k - 1.0) / 0.15)) if k > 1 else 0.0)
+
+    def search(e, known):
+        calls = []
+
+        def evaluate(k):
+            calls.append(k)
+            return {"knob": k, "e": float(curve(k)), "converged": True}
+        k, rec = S.search_knob(e, evaluate, known, S.PRIOR_KNOB_E[(1, False)], tol=0.001)
+        return k, calls
+    k_alone, calls_alone = search(0.79, {})
+    _, other = search(0.75, {})
+    held = {round(k, 4): {"knob": k, "e": float(curve(k)), "converged": True} for k in other}
+    held[round(calls_alone[0], 4)] = {"knob": calls_alone[0], "e": float(curve(calls_alone[0])), "converged": True}
+    k_held, calls_held = search(0.79, held)
+    assert k_held == k_alone
+    assert calls_held == [k for k in calls_alone if round(k, 4) not in held]
+    assert round(calls_alone[0], 4) not in [round(k, 4) for k in calls_held]
+
+
 def test_quick_refusal_names_measured_range(cache):
     with pytest.raises(S.TargetUnreachable, match=r"denser than the frictionless jamming limit.*0\.566"):
         S.make_specimen(1, 0.50, n=N, cache=cache)

@@ -42,8 +42,8 @@ branch extends it to denser targets. Larger k -> looser packing. The square make
 roughly linear (measured: e rises about as sqrt(mu_r,c) until it saturates near mu_r,c ~ 0.4). The knob is found by a
 safeguarded secant / regula-falsi search on the end-of-consolidation e (all trials start
 from the same cached cloud), to |e - e_target| <= 0.005. The first guess comes from the
-trials already made (any n, any seed, same campaign) or from the measured table
-PRIOR_KNOB_E. Unreachable targets are refused (TargetUnreachable) with the range measured
+measured table PRIOR_KNOB_E only, never from other searches' trials in the cache, so a
+specimen depends on its key alone and not on what the cache holds. Unreachable targets are refused (TargetUnreachable) with the range measured
 at k = 0 (frictionless jamming limit, e ~ 0.56 for monodisperse spheres) and k = 2.
 
 Cache (studies.specimen.cache.SpecimenCache, passed to every function that makes or looks up a
@@ -51,7 +51,7 @@ specimen): every trial is logged in results/specimens/trials/<key>.json (small; 
 and its engine state kept in results/tmp/specimen_trials/<key>/ (git-ignored), so re-running
 a command repeats no simulation. <key> hashes the campaign, procedure, n, seed, grading and
 the engine binary (engine_fingerprint(): a rebuilt engine_ext gives other trajectories, so
-its trials are new; older logs still serve as first guesses).
+its trials are new).
 
 Files
 -----

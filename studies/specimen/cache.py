@@ -4,7 +4,7 @@ whatever makes or looks up a specimen (no module-level folders to swap).
 - specimens:    specimen files, <specimens>/quick/c<c>_e<e>_n<N>_s<seed>.npz (quick specimens),
                 <specimens>/thesis/... (thesis-size), or any file a caller names;
 - trial_logs:   one small JSON per cloud key with every trial of the search (the default
-                results/specimens/trials/ is committed: first guesses for later searches);
+                results/specimens/trials/ is committed: a memo of the trials run);
 - trial_states: the engine states of the cloud and of each trial (large, git-ignored), so
                 re-running a command repeats no simulation.
 

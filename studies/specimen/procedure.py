@@ -21,7 +21,7 @@ from studies.parameters import Campaign
 from studies.specimen.cache import SpecimenCache
 
 PROCEDURE = "studies.specimen.k0_compaction_friction_search"
-PROCEDURE_VERSION = 1
+PROCEDURE_VERSION = 2     # 2: first guesses from the built-in table only (search.prior_points)
 KNOB_MAX = 2.0
 MU_R_MAX = 1.0  # rolling friction during compaction at k = KNOB_MAX
 

@@ -64,28 +64,27 @@ def _slope(ks: np.ndarray, es: np.ndarray, k: float) -> float:
 
 def search_knob(e_target: float, evaluate: Callable[[float], dict], known: Dict[float, dict],
                 prior: Sequence[Tuple[float, float]], tol: float = 0.005, max_trials: int = 8) -> Tuple[float, dict]:
-    """Find k with |e(k) - e_target| <= tol. `known`: knob -> trial record already made
-    (reused, not counted against max_trials). Raises TargetUnreachable / SearchFailed."""
-    res = dict(known)
+    """Find k with |e(k) - e_target| <= tol. `known`: knob -> trial record already made, a memo
+    only: the search visits the same knobs whatever it holds (so the specimen found depends on
+    the target and the prior alone), taking a visited knob's record from it instead of running
+    it again (not counted against max_trials). Raises TargetUnreachable / SearchFailed."""
+    res: Dict[float, dict] = {}          # the knobs this search has visited
 
     def ev(k: float) -> dict:
         k = round(min(max(k, 0.0), KNOB_MAX), 4)
         if k not in res:
-            res[k] = evaluate(k)
+            res[k] = known[k] if k in known else evaluate(k)
         return res[k]
 
     def best():
         ok = [(abs(r["e"] - e_target), k) for k, r in res.items() if r.get("converged")]
         return min(ok) if ok else (math.inf, None)
 
-    d, k_best = best()
-    if d <= tol:
-        return k_best, res[k_best]
     ks, es = _curve(prior)
     k = _invert(ks, es, e_target)
     runs = 0
     while runs < max_trials:
-        if round(k, 4) not in res:
+        if round(k, 4) not in res and round(k, 4) not in known:
             runs += 1
         ev(k)
         d, k_best = best()
@@ -173,27 +172,15 @@ def _save_trial_log(cache: SpecimenCache, key: str, log: dict) -> None:
 
 def prior_points(camp: Campaign, cache: SpecimenCache,
                  exclude_key: Optional[str] = None) -> Tuple[List[Tuple[float, float]], bool]:
-    """(knob, e) from every logged trial of this campaign/grading (any n, seed), else the built-in
-    table; and whether these are this campaign's own measurements (else campaign 1's table)."""
-    pts = []
-    tag = f"c{camp.campaign}{'p' if camp.poly else 'm'}_"
-    if cache.trial_logs.is_dir():
-        for p in sorted(cache.trial_logs.glob(tag + "*.json")):
-            if exclude_key and p.stem == exclude_key:
-                continue
-            try:
-                log = json.loads(p.read_text())
-            except (OSError, ValueError):
-                continue
-            if log.get("procedure_version") != PROCEDURE_VERSION:
-                continue
-            pts += [(t["knob"], t["e"]) for t in log.get("trials", []) if t.get("converged")]
-    own = len({round(k, 3) for k, _ in pts}) >= 3
-    if not own:
-        table = PRIOR_KNOB_E.get((camp.campaign, camp.poly))
-        own = table is not None
-        pts += list(table if own else PRIOR_KNOB_E[(1, False)])
-    return pts, own
+    """(knob, e) first guesses: the built-in table of this campaign/grading, else campaign 1's;
+    and whether these are this campaign's own measurements. Never the trials of other searches
+    in the cache: a specimen must depend on its key alone (campaign, procedure, n, seed, grading,
+    engine build), not on what else the cache happens to hold. (Until procedure version 2 the
+    first guesses came from every logged trial; three quick specimens of one seed then came out
+    at e = 0.7912, 0.7927 and 0.7929.) cache and exclude_key are kept for the callers."""
+    table = PRIOR_KNOB_E.get((camp.campaign, camp.poly))
+    own = table is not None
+    return list(table if own else PRIOR_KNOB_E[(1, False)]), own
 
 
 def make_specimen(campaign_no: int, e_target: float, n: int = 2000, seed: int = 0, threads: int = 1,
@@ -244,8 +231,7 @@ def make_specimen(campaign_no: int, e_target: float, n: int = 2000, seed: int = 
         live[round(k, 4)] = sim
         return rec
 
-    k, rec = search_knob(e_target, evaluate, known, prior + [(t["knob"], t["e"]) for t in known.values()],
-                         tol=tol, max_trials=max_trials)
+    k, rec = search_knob(e_target, evaluate, known, prior, tol=tol, max_trials=max_trials)
     if round(k, 4) in live:
         sim = live[round(k, 4)]
     else:
