@@ -240,9 +240,10 @@ def requests(script_name, rows, cfgs, time_s=None, mem_mb=None) -> tuple:
         else:
             e = dict(time_s=row_wall_s(r, DEFAULT_TIME_S), mem_mb=DEFAULT_MEM_MB, pps_source="defaults (not a campaign-1 row)")
         est.append(dict(line=r["line"], **e))
-    wall = float(time_s) if time_s is not None else max(e["time_s"] for e in est)
     if time_s is not None:
         wall = max(row_wall_s(r, time_s) for r in rows)
+    else:
+        wall = max(e["time_s"] for e in est)
     mem = int(mem_mb) if mem_mb is not None else max(e["mem_mb"] for e in est)
     return wall, mem, est
 
