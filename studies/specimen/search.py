@@ -170,14 +170,13 @@ def _save_trial_log(cache: SpecimenCache, key: str, log: dict) -> None:
     atomic_write_text(cache.trial_log(key), json.dumps(log, indent=1, sort_keys=True))
 
 
-def prior_points(camp: Campaign, cache: SpecimenCache,
-                 exclude_key: Optional[str] = None) -> Tuple[List[Tuple[float, float]], bool]:
+def prior_points(camp: Campaign) -> Tuple[List[Tuple[float, float]], bool]:
     """(knob, e) first guesses: the built-in table of this campaign/grading, else campaign 1's;
     and whether these are this campaign's own measurements. Never the trials of other searches
     in the cache: a specimen must depend on its key alone (campaign, procedure, n, seed, grading,
     engine build), not on what else the cache happens to hold. (Until procedure version 2 the
     first guesses came from every logged trial; three quick specimens of one seed then came out
-    at e = 0.7912, 0.7927 and 0.7929.) cache and exclude_key are kept for the callers."""
+    at e = 0.7912, 0.7927 and 0.7929.)"""
     table = PRIOR_KNOB_E.get((camp.campaign, camp.poly))
     own = table is not None
     return list(table if own else PRIOR_KNOB_E[(1, False)]), own
@@ -200,7 +199,7 @@ def make_specimen(campaign_no: int, e_target: float, n: int = 2000, seed: int = 
         raise ValueError(f"tol: must be in (0, 0.1), found {tol!r}")
     check_size(camp, n, seed, proc)
     key = cache_key(camp, n, seed, proc)
-    prior, own_prior = prior_points(camp, cache, exclude_key=key)
+    prior, own_prior = prior_points(camp)
     log = load_trial_log(cache, key) if store else {"key": key, "trials": []}
     log.update(key=key, procedure=PROCEDURE, procedure_version=PROCEDURE_VERSION, campaign=dataclasses.asdict(camp),
                procedure_parameters=dataclasses.asdict(proc), n=int(n), seed=int(seed), engine=engine_fingerprint())
