@@ -64,6 +64,9 @@ def test_love_path_cell_and_stress_follow_the_engine(cache, tmp_path):
     e_e = eng["nohist"]["eps_eqv"][np.searchsorted(eng["nohist"]["step"], common)]
     assert np.abs(e_l / e_e - 1).max() < 1e-6, (e_l, e_e)
     assert np.all(np.isfinite(lmp["Z"])) and 3.0 < lmp["Z"][1] < 6.0
+    # overlaps as the engine gives them, (r_i + r_j - dist) / (r_i + r_j): within 2 % at the first output
+    assert abs(lmp["mean_overlap"][1] / eng["nohist"]["mean_overlap"][1] - 1) < 0.02, (lmp["mean_overlap"][1],
+                                                                                     eng["nohist"]["mean_overlap"][1])
     runs = gather([tmp_path / "deck"])
     assert len(runs) == 1 and runs[0]["path"] == "Love_AR1" and runs[0]["engine"] == "lammps"
     assert s["lammps"]["particle_steps_per_s"] > 0

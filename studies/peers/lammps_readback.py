@@ -76,8 +76,9 @@ def read_local_dump(path) -> dict:
     return out
 
 
-def contact_measures(a, n_particles, mu, mu_r):
-    """The engine's contact_stats from one dump block (engine axes)."""
+def contact_measures(a, n_particles, mu, mu_r, diameter_m):
+    """The engine's contact_stats from one dump block (engine axes); overlaps as the engine
+    gives them, (r_i + r_j - dist) / (r_i + r_j), for equal spheres of diameter_m."""
     a = a[a[:, 3] > 0.0]                          # force-carrying, as the engine counts
     nc = len(a)
     cnt = np.bincount(a[:, :2].astype(np.int64).ravel() - 1, minlength=n_particles) if nc else np.zeros(n_particles, int)
@@ -86,12 +87,11 @@ def contact_measures(a, n_particles, mu, mu_r):
     nrm = a[:, 6:9] / a[:, 2:3] if nc else np.zeros((0, 3))
     nrm = nrm[:, list(PERM)]                      # to engine axes
     fab = (nrm.T @ nrm) / nc if nc else np.zeros((3, 3))
-    d = 2.0 * np.median(a[:, 2]) if nc else 1.0
     return dict(n_contacts=nc, Z=2.0 * nc / n_particles, Zm=(2 * nc - n1) / stable if stable > 0 else 0.0,
                 n0=n0, n1=n1, fabric=fab, normals=nrm, normal_force_N=a[:, 3],
                 sliding_fraction=float((a[:, 4] >= mu * a[:, 3] * (1 - SLIDING_TOL)).mean()) if nc else 0.0,
                 rolling_limit_fraction=float((a[:, 5] >= mu_r * a[:, 3] * (1 - SLIDING_TOL)).mean()) if nc else 0.0,
-                overlap=(a[:, 2], d))
+                overlap_ratio=(diameter_m - a[:, 2]) / diameter_m)
 
 
 def rows_from_lammps(thermo, dumps, man, p0_Pa=None):
@@ -100,6 +100,7 @@ def rows_from_lammps(thermo, dumps, man, p0_Pa=None):
     from studies.campaign1.measures import COLUMNS
     cfg = man["config"]
     f, R, dt, N = cfg["frequency_hz"], cfg["ramp_cycles"], man["dt_s"], man["n_particles"]
+    d_m = man["law"]["diameter_m"]
     H0_inv = np.linalg.inv(np.asarray(man["cell_H0_m_engine"]))
     col = {n: k for k, n in enumerate(man["thermo_columns"])}
     v0 = thermo[0]
@@ -122,11 +123,10 @@ def rows_from_lammps(thermo, dumps, man, p0_Pa=None):
         L = velocity_gradient(cfg["amplitudes"], cfg["phases_rad"], f, R, t)
         rate = shear_rate_of(L)
         I = rate * C.diameter_m * math.sqrt(C.density_kg_m3 / p) if p > 0 else float("inf")
-        cm = contact_measures(dumps[step], N, C.mu, C.mu_rolling) if step in dumps else None
+        cm = contact_measures(dumps[step], N, C.mu, C.mu_rolling, d_m) if step in dumps else None
         if cm is not None:
             phi = principal_values_desc(cm["fabric"])
-            dist, d = cm["overlap"]
-            ov = (d - dist) / d if cm["n_contacts"] else np.zeros(1)
+            ov = cm["overlap_ratio"] if cm["n_contacts"] else np.zeros(1)
             contact = [cm["Z"], cm["Zm"], cm["n0"] / N, cm["n1"] / N, cm["sliding_fraction"],
                        cm["rolling_limit_fraction"], deviator_fabric(phi) if cm["n_contacts"] else 0.0,
                        phi[0], phi[1], phi[2], I, float(ov.mean()), float(ov.max()), float(cm["n_contacts"])]
@@ -176,11 +176,11 @@ def write_run(deck_dir, res, out=None, figures=True, quiet=False) -> dict:
         want = c / cfg["frequency_hz"] / man["dt_s"]
         st = min(steps, key=lambda s: abs(s - want)) if steps else None
         if st is not None and abs(st - want) <= man["steps_per_output"] / 2 and (c == 0 or st != steps[0]):
-            cm = contact_measures(dumps[st], man["n_particles"], C.mu, C.mu_rolling)
+            cm = contact_measures(dumps[st], man["n_particles"], C.mu, C.mu_rolling, man["law"]["diameter_m"])
             roses["0" if c == 0 else str(int(round(c * opc)))] = dict(
                 cycle=c, t_s=st * man["dt_s"], **rose(cm["normals"], cm["normal_force_N"]))
     if last_step in dumps:
-        cm = contact_measures(dumps[last_step], man["n_particles"], C.mu, C.mu_rolling)
+        cm = contact_measures(dumps[last_step], man["n_particles"], C.mu, C.mu_rolling, man["law"]["diameter_m"])
         roses["final"] = dict(cycle=rows[-1][COL["cycle"]], t_s=rows[-1][COL["t_s"]], **rose(cm["normals"], cm["normal_force_N"]))
     title = "campaign 1 time series (LAMMPS): " + cfg["label"]
     lines = [f"engine: LAMMPS pair_style granular from {deck_dir / 'in.path'} (studies/peers/lammps_path.py), "
