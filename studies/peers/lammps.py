@@ -255,21 +255,29 @@ def log_result(log_path) -> dict:
                 thermo=_last_thermo(log), log=str(log_path))
 
 
+def thermo_blocks(log: str, header: str) -> list:
+    """The thermo blocks of a log whose header line matches the regular expression `header`:
+    for each, its rows of numbers (up to the first line that is not one of the header's width)."""
+    out = []
+    for m in re.finditer(r"^\s*(" + header + r")\s*$", log, re.M):
+        width = len(m.group(1).split())
+        rows = []
+        for line in log[m.end():].lstrip("\n").splitlines():
+            parts = line.split()
+            if len(parts) != width:
+                break
+            try:
+                rows.append([float(p) for p in parts])
+            except ValueError:
+                break
+        out.append(rows)
+    return out
+
+
 def _last_thermo(log: str):
-    """Rows (step, time_s, pxx, pyy, pzz, pxy, pxz, pyz) of the last thermo block."""
-    blocks = re.split(r"\n\s*Step\s+Time\s+(?:c_)?stress\[1[^\n]*\n", log)
-    if len(blocks) < 2:
-        return []
-    rows = []
-    for line in blocks[-1].splitlines():
-        parts = line.split()
-        if len(parts) != 8:
-            break
-        try:
-            rows.append([float(p) for p in parts])
-        except ValueError:
-            break
-    return rows
+    """Rows (step, time_s, pxx, pyy, pzz, pxy, pxz, pyz) of the last thermo block of the decks here."""
+    blocks = thermo_blocks(log, r"Step\s+Time(?:\s+(?:c_)?stress\[[1-6]\]?){6}")   # LIGGGHTS cuts "]"
+    return blocks[-1] if blocks else []
 
 
 def stress_tensor_Pa(row) -> np.ndarray:

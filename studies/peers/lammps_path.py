@@ -101,14 +101,6 @@ def velocity_gradient(amp, phases, f, ramp_cycles, t, ramp_rate=None):
     return L
 
 
-def _initial_value(cfg, name):
-    """A shear component of the formula's F at t = 0 (studies.campaign1.paths): A sin(phase)
-    without a ramp, 0 with one."""
-    if cfg["ramp_cycles"] > 0:
-        return 0.0
-    return float(cfg["amplitudes"][name]) * math.sin(float(cfg["phases_rad"].get(name, 0.0)))
-
-
 def _check_scene(cfg, spec=None):
     walled = cfg.get("boundary", "periodic") != "periodic" or (
         spec is not None and (not all(spec.periodic) or len(getattr(spec, "walls", None) or ())))
@@ -173,7 +165,9 @@ def path_deck(cfg, law, dt_s, H0_eng, n_steps, n_out, p_liq_Pa, contacts_every=1
     # The engine moves the cell by step maps F(t + dt) F(t)^-1, so its cell is F(t) F(0)^-1 H0: without
     # a ramp a cosine component does not start at its amplitude. The tilts of F F0^-1 (F0: the shears
     # at t = 0; a(0) = 0 always): xy = G - G0, xz = Y - Y0 - C0 (G - G0), yz = C - C0 exp(a).
-    G0, Y0, C0 = (_initial_value(cfg, k) for k in ("gxy", "gyz", "gzx"))
+    from studies.campaign1.paths import deformation_formula
+    F0 = deformation_formula(amp, f, R, 0.0)
+    G0, Y0, C0 = F0[1, 0], F0[1, 2], F0[0, 2]
     tilts = (("xy", "gxy", Lx0, f"v_G-{G0:.17g}", "v_Gd"),
              ("xz", "gyz", Lz0, f"v_Y-{Y0:.17g}-{C0:.17g}*(v_G-{G0:.17g})", f"v_Yd-{C0:.17g}*v_Gd"),
              ("yz", "gzx", Lz0, f"v_C-{C0:.17g}*v_eA", f"v_Cd-{C0:.17g}*v_eA*v_ad"))

@@ -23,6 +23,7 @@ import numpy as np
 
 from studies import runner
 from studies.fabric import deviator_fabric, principal_values_desc, rose, shear_rate_of, von_mises
+from studies.peers import lammps
 from studies.peers.lammps_path import CONTACTS, CONTACTS_FINAL, MANIFEST, PERM, velocity_gradient
 
 SLIDING_TOL = 1e-6       # a contact is at its Coulomb (rolling) limit within this relative margin
@@ -31,21 +32,13 @@ SLIDING_TOL = 1e-6       # a contact is at its Coulomb (rolling) limit within th
 def read_thermo(log_path, names) -> np.ndarray:
     """Rows of every thermo block with these column names, in step order; a step printed twice
     (the end of one run and the start of the next) is kept once, the first time."""
-    text = Path(log_path).read_text()
-    head = re.compile(r"^\s*" + r"\s+".join(re.escape(_thermo_name(n)) for n in names) + r"\s*$", re.M)
+    head = r"\s+".join(re.escape(_thermo_name(n)) for n in names)
     rows, seen = [], set()
-    for m in head.finditer(text):
-        for line in text[m.end():].lstrip("\n").splitlines():
-            parts = line.split()
-            if len(parts) != len(names):
-                break
-            try:
-                vals = [float(p) for p in parts]
-            except ValueError:
-                break
-            if vals[0] not in seen:
-                seen.add(vals[0])
-                rows.append(vals)
+    for block in lammps.thermo_blocks(Path(log_path).read_text(), head):
+        for r in block:
+            if r[0] not in seen:
+                seen.add(r[0])
+                rows.append(r)
     rows.sort(key=lambda r: r[0])
     return np.asarray(rows, float).reshape(-1, len(names))
 
