@@ -24,6 +24,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:   # run as a script: studies/ is on the path, the repository is not
+    sys.path.insert(0, str(ROOT))
+from studies.campaign1.measures import collapse_index  # noqa: E402
 
 FAMILY_ORDER = ("sh", "love", "rayleigh")
 
@@ -86,9 +89,7 @@ def z_at_collapse_start(series):
     onset of liquefaction), or None. The stop step itself has already lost the network."""
     if series is None or "Z" not in series or len(series["p_kPa"]) < 2:
         return None
-    pp = np.maximum(series["p_kPa"], 1e-12)
-    j = int(np.argmin(np.diff(np.log10(pp))))
-    return float(series["Z"][j])
+    return float(series["Z"][collapse_index(series["p_kPa"])])
 
 
 def esrr_fluctuation(series, outputs_per_cycle):

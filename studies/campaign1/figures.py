@@ -6,6 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from studies import inertial
+from studies.campaign1 import directions
 from studies.campaign1.measures import COL, ROSE_BIN_DEG, ROSE_PLANES
 from studies.campaign1.paths import I_LIMIT
 
@@ -107,19 +108,25 @@ def make_figures(outdir, rows, roses, cfg):
     tags += ["final"] if "final" in roses else []
     nb = int(round(180.0 / ROSE_BIN_DEG))
     th = np.radians(np.arange(2 * nb) * ROSE_BIN_DEG + ROSE_BIN_DEG / 2)
+    T = directions.tensors(c)["sigma"]
     fig = _fig(2.2 * len(tags) + 1, 7.0, constrained_layout=True)
     for col, t in enumerate(tags):
+        k_row = int(np.argmin(np.abs(c["t_s"] - float(roses[t]["t_s"])))) if "t_s" in roses[t] else None
         for row, pl in enumerate(ROSE_PLANES):
             ax = fig.add_subplot(3, len(tags), row * len(tags) + col + 1, projection="polar")
             sh = np.asarray(roses[t][pl]["share"])
             ax.bar(th, np.concatenate([sh, sh]), width=np.radians(ROSE_BIN_DEG), color="0.5", edgecolor="k", lw=0.3)
+            if k_row is not None:   # the in-plane sigma_1 direction at the snapshot (red)
+                a1 = np.radians(float(directions.plane_angle_deg(T[k_row], pl)))
+                ax.plot([a1, a1 + np.pi], [sh.max()] * 2, "r-", lw=1.0)
             ax.set_xticklabels([])
             ax.set_yticklabels([])
             if row == 0:
                 ax.set_title(f"{t}: c={roses[t]['cycle']:.2f}", fontsize=7)
             if col == 0:
                 ax.set_ylabel(pl, fontsize=8)
-    fig.suptitle(f"{lab}: contact-normal roses (share per 10° bin; plane xy from +x, yz from +y, zx from +z)",
+    fig.suptitle(f"{lab}: contact-normal roses (share per 10° bin; plane xy from +x, yz from +y, zx from +z; "
+                 "red: the in-plane σ1 direction)",
                  fontsize=8)
     fig.savefig(outdir / "rose.png", dpi=100)
 

@@ -53,6 +53,14 @@ COLUMNS = [Column(*c) for c in (
     ("mean_overlap", "-", "mean s_n/d over force-carrying contacts"),
     ("max_overlap", "-", "max s_n/d"),
     ("n_contacts", "-", "force-carrying contacts"),
+    ("rattler_frac", "-", "share of rattlers: particles with fewer than 2 contacts (N0 + N1; Zm leaves them out)"),
+    ("Phi_xx", "-", "fabric tensor Phi_ij = <n_i n_j> (Eq. 2.8), component xx (stored so that its directions can be "
+     "recomputed)"),
+    ("Phi_yy", "-", "fabric tensor, component yy"),
+    ("Phi_zz", "-", "fabric tensor, component zz"),
+    ("Phi_xy", "-", "fabric tensor, component xy"),
+    ("Phi_yz", "-", "fabric tensor, component yz"),
+    ("Phi_zx", "-", "fabric tensor, component zx"),
 )]
 COLUMN_NAMES = [c.name for c in COLUMNS]
 COL = column_index(COLUMNS)
@@ -64,7 +72,9 @@ def measure_row(sim, H0_inv, p0_Pa, frequency_hz):
     p = float(np.trace(s) / 3.0)
     sp = principal_values_desc(s)
     cs = sim.contact_stats()
-    phi = principal_values_desc(np.asarray(cs["fabric"]))
+    fab = np.asarray(cs["fabric"])
+    fab = 0.5 * (fab + fab.T)
+    phi = principal_values_desc(fab)
     F = np.asarray(sim.cell_H_m) @ H0_inv
     acc = sim.accumulators()
     n = float(cs["n_particles"])
@@ -81,8 +91,33 @@ def measure_row(sim, H0_inv, p0_Pa, frequency_hz):
            float(cs["Z"]), float(cs["Zm"]), cs["n0"] / n, cs["n1"] / n,
            float(cs["sliding_fraction"]), float(cs["rolling_limit_fraction"]),
            deviator_fabric(phi) if cs["n_contacts"] else 0.0, phi[0], phi[1], phi[2], I,
-           float(cs["mean_overlap_ratio"]), float(cs["max_overlap_ratio"]), float(cs["n_contacts"])]
+           float(cs["mean_overlap_ratio"]), float(cs["max_overlap_ratio"]), float(cs["n_contacts"]),
+           (cs["n0"] + cs["n1"]) / n,
+           fab[0, 0], fab[1, 1], fab[2, 2], fab[0, 1], fab[1, 2], fab[2, 0]]
     return row
+
+
+def collapse_index(p_kPa):
+    """The output at the start of the interval with the largest drop of log10 p' (the sudden
+    onset of liquefaction), or None: the stop step itself has already lost the network."""
+    pp = np.maximum(np.asarray(p_kPa, dtype=float), 1e-12)
+    return int(np.argmin(np.diff(np.log10(pp)))) if len(pp) >= 2 else None
+
+
+def interior_void_ratio(sim, cube=None):
+    """(e, particles) of the inner cube (fractional cell coordinates, default the central half
+    along each edge), by particle centres: the cube's volume over the solid volume of the
+    particles whose centres lie in it, minus one. For walls, the value away from their layers."""
+    lo, hi = cube or ((0.25, 0.25, 0.25), (0.75, 0.75, 0.75))
+    H = np.asarray(sim.cell_H_m)
+    x = np.asarray(sim.positions_m)
+    s = np.linalg.solve(H, x.T).T
+    s = s - np.floor(s) if all(sim.periodic) else s
+    inside = np.all((s >= lo) & (s < hi), axis=1)
+    r = np.asarray(sim.radii_m)[inside]
+    Vc = abs(np.linalg.det(H)) * float(np.prod(np.subtract(hi, lo)))
+    Vs = float(np.sum(4.0 / 3.0 * np.pi * r ** 3))
+    return (Vc / Vs - 1.0 if Vs > 0 else float("nan")), int(inside.sum())
 
 
 def rose_data(sim):

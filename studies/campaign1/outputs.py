@@ -12,7 +12,7 @@ import engine_ext as ee
 from engine_ext.atomic_io import atomic_savez, atomic_write_text
 
 from studies.campaign1.config import E_TOLERANCE, PARTICLES
-from studies.campaign1.measures import COL, COLUMNS, ROSE_BIN_DEG, ROSE_PLANES
+from studies.campaign1.measures import COL, COLUMNS, ROSE_BIN_DEG, ROSE_PLANES, collapse_index
 from studies.campaign1.paths import I_LIMIT
 
 
@@ -27,6 +27,7 @@ def summary(cfg, rows, pt, stop, p0_Pa, e_spec, warn_e, sim, wall, spec_path, sp
     liq = stop == "liquefied"
     pt_row = rows[pt.pt_index] if pt.pt_index is not None else None
     steps = int(sim.step_count)
+    jc = collapse_index([r[COL["p_kPa"]] for r in rows]) if liq else None
     return {
         "path": cfg["path"], "family": cfg["family"], "label": cfg["label"], "mode": cfg["mode"],
         "e": cfg["e_label"], "e_specimen": e_spec, "e_warning": warn_e,
@@ -49,6 +50,16 @@ def summary(cfg, rows, pt, stop, p0_Pa, e_spec, warn_e, sim, wall, spec_path, sp
         "max_inertial_number_definition": "max of I (Eq. 3.32) over the outputs before phase transformation "
                                           "(see README); the whole run up to the stop if PT was not detected",
         "max_inertial_number_whole_run": pt.max_I_all,
+        "phase_transformation_detected": pt_row is not None,
+        "cycles_to_phase_transformation": None if pt_row is None else pt_row[COL["cycle"]],
+        "collapse_start_cycle": None if jc is None else rows[jc][COL["cycle"]],
+        "Z_at_collapse": None if jc is None else rows[jc][COL["Z"]],
+        "Z_no_rattlers_at_collapse": None if jc is None else _finite_or_none(rows[jc][COL["Zm"]]),
+        "rattler_fraction_at_collapse": None if jc is None else rows[jc][COL["rattler_frac"]],
+        "Z_initial": rows[0][COL["Z"]], "Z_no_rattlers_initial": _finite_or_none(rows[0][COL["Zm"]]),
+        "rattler_fraction_initial": rows[0][COL["rattler_frac"]],
+        "collapse_definition": "the output at the start of the interval with the largest drop of log10 p'; Z "
+                               "without rattlers is Zm (Eq. 4.22), rattlers have fewer than 2 contacts",
         "phase_transformation": None if pt_row is None else {
             "cycle": pt_row[COL["cycle"]], "t_s": pt_row[COL["t_s"]], "p_kPa": pt_row[COL["p_kPa"]],
             "ESRR": pt_row[COL["ESRR"]], "I": pt_row[COL["I"]]},

@@ -10,11 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from studies import runner, specimen_io
-from studies.campaign1 import box, figures, outputs
+from studies.campaign1 import box, directions, figures, network, outputs
 from studies.campaign1.config import CHECKPOINT_WALL_S, E_TOLERANCE, config_identity
-from studies.campaign1.measures import COL, COLUMNS, ROSE_CYCLES, PTTracker, measure_row, rose_data
+from studies.campaign1.measures import (COL, COLUMNS, ROSE_CYCLES, PTTracker, interior_void_ratio, measure_row,
+                                        rose_data)
 from studies.campaign1.paths import make_strain_path
-from studies.campaign1.specimens import log, make_simulation, run_specimen, specimen_void_ratio
+from studies.campaign1.specimens import (log, make_simulation, preparation_record, run_specimen,
+                                         specimen_void_ratio)
 
 
 class PathStudy(runner.Study):
@@ -36,17 +38,23 @@ class PathStudy(runner.Study):
         self.rose_at = {int(round(c * self.outputs_per_cycle)): c for c in ROSE_CYCLES}
         self.pt = PTTracker(self.outputs_per_cycle)
         self.roses = {}
+        self.outdir = None            # set by run_path: where the network snapshots go
+        self.e_global = e_spec
+        self.e_interior = self.n_interior = None
+        self.preparation = None
 
     def identity(self):
         return config_identity(self.cfg, self.spec_sha)
 
     def start(self, sim):
+        self.e_interior, self.n_interior = interior_void_ratio(sim)
         self.H0 = np.asarray(sim.cell_H_m).copy()
         self.p0_Pa = float(np.trace(np.asarray(sim.stress_Pa())) / 3.0)
         self.V0_m3 = float(sim.volume_m3)
 
     def state(self):
-        d = dict(H0=self.H0.tolist(), p0_Pa=self.p0_Pa, roses=self.roses, pt=self.pt.to_json(), config=self.cfg)
+        d = dict(H0=self.H0.tolist(), p0_Pa=self.p0_Pa, roses=self.roses, pt=self.pt.to_json(), config=self.cfg,
+                 e_interior=self.e_interior, n_interior=self.n_interior)
         if self.box:
             d["V0_m3"] = self.V0_m3
         return d
@@ -54,6 +62,7 @@ class PathStudy(runner.Study):
     def restore(self, st):
         self.V0_m3 = float(st.get("V0_m3", 0.0))
         self.H0 = np.asarray(st["H0"], dtype=float)
+        self.e_interior, self.n_interior = st.get("e_interior"), st.get("n_interior")
         self.p0_Pa = float(st["p0_Pa"])
         self.roses = st["roses"]
         self.pt = PTTracker.from_json(st["pt"], self.outputs_per_cycle)
@@ -78,10 +87,18 @@ class PathStudy(runner.Study):
     def after_output(self, sim, k, rows, stop):
         if k == 0:
             self.roses["0"] = dict(cycle=0.0, t_s=0.0, **rose_data(sim))
+            self._network(sim, "0", 0.0)
             return
         self.pt.update(rows, len(rows) - 1, self.p0_Pa / 1e3, self.cfg["liquefaction_p_Pa"] / 1e3)
         if k in self.rose_at and str(k) not in self.roses and stop == "steps_done":
             self.roses[str(k)] = dict(cycle=self.rose_at[k], t_s=float(sim.time_s), **rose_data(sim))
+            self._network(sim, str(k), self.rose_at[k])
+
+    def _network(self, sim, tag, cycle):
+        """The contact network at a rose snapshot, for the force-chain pictures: written at once
+        (network/<tag>.npz), so that a resumed run keeps the snapshots its first part took."""
+        if self.outdir is not None:
+            network.save(Path(self.outdir) / "network" / f"{tag}.npz", sim, cycle)
 
     def progress(self, sim, r):
         return (f"cycle {float(sim.time_s) * self.f:7.3f}  p' = {r[COL['p_kPa']]:10.4f} kPa  ESRR = "
@@ -91,22 +108,30 @@ class PathStudy(runner.Study):
         """Summary, roses, figures and README (the time series and final state are the runner's)."""
         sim, cfg = res.sim, self.cfg
         self.roses["final"] = dict(cycle=float(sim.time_s) * self.f, t_s=float(sim.time_s), **rose_data(sim))
+        self._network(sim, "final", float(sim.time_s) * self.f)
         rf = res.resumed_from
         resumed = None if rf is None else dict(k=rf["k"], cycle=rf["k"] / self.outputs_per_cycle, step=rf["step"])
         s = outputs.summary(cfg, res.rows, self.pt, res.stop, self.p0_Pa, self.e_spec, self.warn_e, sim,
                             res.wall_time_s, self.spec_path, self.spec_sha, resumed, self.outputs_per_cycle,
                             time.perf_counter() - self.t_wall0)
-        if self.box:  # (periodic summaries stay as they were)
-            s["boundary"] = "box"
+        s["boundary"] = "six_walls" if self.box else "periodic"
+        s["preparation"] = self.preparation
+        s["e_global"], s["e_interior"], s["n_interior"] = self.e_global, self.e_interior, self.n_interior
+        s["e_interior_definition"] = ("the central half of the cell along each edge (fractional coordinates "
+                                      "0.25-0.75), by particle centres, before loading")
+        if self.box:
             k = len(COLUMNS) + [c.name for c in box.COLUMNS].index("box_volume_rel")
             s["box"] = dict(walls="six frictionless cell-face walls that deform with the path (E = "
                                   f"{box.PREP['box_wall_young_Pa']:g} Pa)", inner_cube_fractional=box.INNER_CUBE,
                             max_abs_box_volume_rel=float(np.max(np.abs(np.asarray(res.rows)[:, k]))))
+        s["directions"] = directions.write(outdir, res.rows, [c.name for c in self.columns], self.label,
+                                           figures=self.figures, liquefied=res.stop == "liquefied")
         outputs.write_summary(outdir, s)
         outputs.write_rose(outdir, self.roses)
         if self.figures:
             try:
                 figures.make_figures(outdir, res.rows, self.roses, cfg)
+                network.figure(outdir, title=self.label)
             except Exception as exc:  # figures are a convenience; the data files are written
                 log(f"[{self.label}] figures failed: {type(exc).__name__}: {exc}", self.quiet)
         outputs.write_readme(outdir, cfg, s)
@@ -136,6 +161,8 @@ def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=Non
             st[k] = np.zeros_like(np.asarray(st[k]))
         sim.set_state(st)
     study = PathStudy(cfg, spec_path, spec_sha, e_spec, warn_e, figures, quiet, t_wall0)
+    study.outdir = Path(out_root) / cfg["label"]
+    study.preparation = preparation_record(spec)
     f, T_out, dt = cfg["frequency_hz"], cfg["output_interval_s"], float(sim.dt_s)
     opc = study.outputs_per_cycle
     n_out_cycles = int(math.ceil(cfg["max_cycles"] * opc - 1e-9))

@@ -139,6 +139,19 @@ def run_specimen(cfg, quiet=False):
     return spec, state, p
 
 
+def preparation_record(spec):
+    """The preparation a specimen records (summary.json 'preparation'): the procedure's name and
+    version and its parameters, without the search's trial list."""
+    prov = spec.provenance or {}
+    prm = dict(prov.get("parameters") or {})
+    search = prm.pop("search", None) or {}
+    prm.pop("report", None)
+    chosen = search.get("chosen") if isinstance(search, dict) else None
+    if chosen:
+        prm["compaction_friction"] = {k: chosen.get(k) for k in ("knob", "mu_compaction", "mu_rolling_compaction")}
+    return dict(name=prov.get("procedure"), seed=prov.get("seed"), parameters=prm)
+
+
 def make_simulation(spec, state, threads=1):
     """Engine simulation for the cyclic stage: the specimen (its periodicity and walls), the
     campaign-1 law, no local damping, no gravity. With the engine state: exact contact history; without it (a

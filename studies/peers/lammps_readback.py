@@ -122,10 +122,13 @@ def rows_from_lammps(thermo, dumps, man, p0_Pa=None):
             ov = cm["overlap_ratio"] if cm["n_contacts"] else np.zeros(1)
             contact = [cm["Z"], cm["Zm"], cm["n0"] / N, cm["n1"] / N, cm["sliding_fraction"],
                        cm["rolling_limit_fraction"], deviator_fabric(phi) if cm["n_contacts"] else 0.0,
-                       phi[0], phi[1], phi[2], I, float(ov.mean()), float(ov.max()), float(cm["n_contacts"])]
+                       phi[0], phi[1], phi[2], I, float(ov.mean()), float(ov.max()), float(cm["n_contacts"]),
+                       (cm["n0"] + cm["n1"]) / N]
+            fab = 0.5 * (cm["fabric"] + cm["fabric"].T)
+            contact += [fab[0, 0], fab[1, 1], fab[2, 2], fab[0, 1], fab[1, 2], fab[2, 0]]
         else:
             nan = float("nan")
-            contact = [r[col["c_ncont"]] / N, nan, nan, nan, nan, nan, nan, nan, nan, nan, I, nan, nan, nan]
+            contact = [r[col["c_ncont"]] / N] + [nan] * 9 + [I] + [nan] * 10
         out.append([t, t * f, float(step), s[0, 0] / 1e3, s[1, 1] / 1e3, s[2, 2] / 1e3, s[0, 1] / 1e3,
                     s[1, 2] / 1e3, s[2, 0] / 1e3, p / 1e3, (sp[0] - sp[2]) / 1e3,
                     (s[2, 2] - 0.5 * (s[0, 0] + s[1, 1])) / 1e3,
