@@ -13,7 +13,7 @@ import numpy as np
 
 from studies import REPO_ROOT as ROOT
 from studies.campaign1.config import CAMPAIGN as C
-from studies.campaign1.config import BOUNDARIES, FAMILIES, SPECIMEN_SEED, run_config
+from studies.campaign1.config import BOUNDARIES, FAMILIES, PREPARATIONS, SPECIMEN_SEED, run_config
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
@@ -58,6 +58,10 @@ def build_parser(family=None):
                     help="periodic: the periodic cell (default); box: the thesis's box of six frictionless walls "
                          "that deform with the path, on a box specimen of its own (--e is then a label), with "
                          "the wall-force and inner-cube stresses in the output (OUT/<path>_e<e>_box/)")
+    ap.add_argument("--preparation", choices=PREPARATIONS, default="k0_search",
+                    help="the periodic specimen's preparation: k0_search (default: K0 compaction at I = 1e-3 with "
+                         "local damping 0.2, compaction friction searched for e) or slow (the same search with "
+                         "every stage at I = 1e-4 and no local damping; OUT/<path>_e<e>_slow/)")
     ap.add_argument("--cache", default=None, help="specimen folder (default results/specimens): specimens in "
                     "DIR/quick, DIR/reference; another folder also keeps the search trials (DIR/trials, "
                     "DIR/states)")
@@ -109,7 +113,7 @@ def configs_from_args(args, family=None):
                 liquefaction_p_Pa=args.liquefaction_kPa * 1e3, outputs_per_cycle=args.outputs_per_cycle,
                 output_interval_s=args.output_interval, checkpoint_every=args.checkpoint_every,
                 max_time_s=args.max_time, max_wall_s=args.max_wall, cache_dir=args.cache, specimen=args.specimen,
-                boundary=args.boundary))
+                boundary=args.boundary, preparation=args.preparation))
     return cfgs
 
 
@@ -118,7 +122,8 @@ configs_of = configs_from_args    # the name every study CLI gives it (studies.s
 
 # the columns a yade-batch table may give, with their defaults (0 or '' keeps the mode's default)
 TABLE_DEFAULTS = dict(path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0, out="", seed=SPECIMEN_SEED, threads=1,
-                      n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="periodic")
+                      n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="periodic",
+                      preparation="k0_search")
 
 
 def _yade_table_argv():
@@ -136,7 +141,8 @@ def table_argv(table):
     for column, option, kind in (("path", "--paths", str), ("cycles", "--cycles", float),
                                  ("frequency", "--frequency", float), ("out", "--out", str), ("n", "--n", int),
                                  ("max_wall", "--max-wall", float), ("cache", "--cache", str),
-                                 ("specimen", "--specimen", str), ("boundary", "--boundary", str)):
+                                 ("specimen", "--specimen", str), ("boundary", "--boundary", str),
+                                 ("preparation", "--preparation", str)):
         value = getattr(table, column)
         if value:
             argv += [option, repr(float(value)) if kind is float else str(kind(value))]

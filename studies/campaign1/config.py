@@ -35,20 +35,30 @@ FAMILIES = {
 BOUNDARIES = ("periodic", "box")  # the periodic cell (an RVE), or the thesis's box of six walls (campaign1.box)
 
 
-def path_label(key, e_label, boundary="periodic"):
-    return f"{key}_e{float(e_label):g}" + ("" if boundary == "periodic" else f"_{boundary}")
+PREPARATIONS = ("k0_search", "slow")   # studies.specimen.PREPARATIONS: the default, and I <= 1e-4 undamped
+
+
+def path_label(key, e_label, boundary="periodic", preparation="k0_search"):
+    return (f"{key}_e{float(e_label):g}" + ("" if boundary == "periodic" else f"_{boundary}")
+            + ("" if preparation == "k0_search" else f"_{preparation}"))
 
 
 def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=None, seed=SPECIMEN_SEED,
                threads=1, gamma_sh=GAMMA_SH, ramp_cycles=RAMP_CYCLES, liquefaction_p_Pa=LIQUEFACTION_P_PA,
                outputs_per_cycle=None, output_interval_s=None, checkpoint_every=None,
-               max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None, boundary="periodic"):
+               max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None, boundary="periodic",
+               preparation="k0_search"):
     """Validated configuration of one path run; raises ValueError (with the numbers) for an
     unknown path, a negative amplitude or a frequency over the inertial limit."""
     key = canonical_path(key)
     amp = path_amplitudes(key, gamma_sh)
     if boundary not in BOUNDARIES:
         raise ValueError(f"boundary = {boundary!r}: allowed {', '.join(BOUNDARIES)}")
+    if preparation not in PREPARATIONS:
+        raise ValueError(f"preparation = {preparation!r}: allowed {', '.join(PREPARATIONS)}")
+    if preparation != "k0_search" and (boundary != "periodic" or specimen is not None):
+        raise ValueError(f"preparation = {preparation!r} applies to the periodic target-e specimen only "
+                         "(not with boundary = 'box' or --specimen FILE)")
     if boundary == "box" and specimen is not None:
         raise ValueError("boundary = 'box' makes its own box specimen; --specimen FILE runs that file's own boundary")
     if mode not in ("quick", "reference"):
@@ -103,8 +113,8 @@ def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=Non
                 output_interval_s=float(output_interval_s), checkpoint_every_cycles=checkpoint_every,
                 n_particles=n, seed=int(seed), threads=int(threads),
                 cache_dir=str(cache_dir or DEFAULT_CACHE),
-                specimen=None if specimen is None else str(specimen), boundary=boundary,
-                label=path_label(key, e_label, boundary))
+                specimen=None if specimen is None else str(specimen), boundary=boundary, preparation=preparation,
+                label=path_label(key, e_label, boundary, preparation))
 
 
 _IDENTITY_KEYS = ("path", "amplitudes", "phases_rad", "frequency_hz", "ramp_cycles", "liquefaction_p_Pa",

@@ -53,11 +53,11 @@ def summary(cfg, rows, pt, stop, p0_Pa, e_spec, warn_e, sim, wall, spec_path, sp
         "phase_transformation_detected": pt_row is not None,
         "cycles_to_phase_transformation": None if pt_row is None else pt_row[COL["cycle"]],
         "collapse_start_cycle": None if jc is None else rows[jc][COL["cycle"]],
-        "Z_at_collapse": None if jc is None else rows[jc][COL["Z"]],
+        "Z_at_collapse": None if jc is None else _finite_or_none(rows[jc][COL["Z"]]),
         "Z_no_rattlers_at_collapse": None if jc is None else _finite_or_none(rows[jc][COL["Zm"]]),
-        "rattler_fraction_at_collapse": None if jc is None else rows[jc][COL["rattler_frac"]],
-        "Z_initial": rows[0][COL["Z"]], "Z_no_rattlers_initial": _finite_or_none(rows[0][COL["Zm"]]),
-        "rattler_fraction_initial": rows[0][COL["rattler_frac"]],
+        "rattler_fraction_at_collapse": None if jc is None else _finite_or_none(rows[jc][COL["rattler_frac"]]),
+        "Z_initial": _finite_or_none(rows[0][COL["Z"]]), "Z_no_rattlers_initial": _finite_or_none(rows[0][COL["Zm"]]),
+        "rattler_fraction_initial": _finite_or_none(rows[0][COL["rattler_frac"]]),
         "collapse_definition": "the output at the start of the interval with the largest drop of log10 p'; Z "
                                "without rattlers is Zm (Eq. 4.22), rattlers have fewer than 2 contacts",
         "phase_transformation": None if pt_row is None else {

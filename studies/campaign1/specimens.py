@@ -7,6 +7,7 @@ state (its sidecar) or, for a file without one, from its contact table
 (studies.history_transfer)."""
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from pathlib import Path
@@ -32,18 +33,21 @@ def specimen_void_ratio(spec):
     return float(spec.summary()["void_ratio"])
 
 
-def target_specimen_file(cache: SpecimenCache, mode, e, n, seed):
+def target_specimen_file(cache: SpecimenCache, mode, e, n, seed, preparation="k0_search"):
     """Where the target-e specimen lives. Quick mode: <cache>/quick/c1_e<e:.3f>_n<N>_s<seed>.npz
     (with the default cache the file of studies.specimen.quick_specimen(1, e, n, seed)).
     Reference mode: <cache>/thesis/c1_e<e:g>_n<N>.npz (seed 0; _s<seed> appended otherwise),
-    the names of the thesis-size specimens in results/specimens/README.md."""
+    the names of the thesis-size specimens in results/specimens/README.md. Another preparation
+    than the default appends _<preparation> to the name."""
     if mode == "quick":
-        return cache.quick_path(1, e, n, seed)
-    tail = "" if int(seed) == 0 else f"_s{int(seed)}"
-    return cache.specimens / "thesis" / f"c1_e{float(e):g}_n{int(n)}{tail}.npz"
+        p = cache.quick_path(1, e, n, seed)
+    else:
+        tail = "" if int(seed) == 0 else f"_s{int(seed)}"
+        p = cache.specimens / "thesis" / f"c1_e{float(e):g}_n{int(n)}{tail}.npz"
+    return p if preparation == "k0_search" else p.with_name(f"{p.stem}_{preparation}{p.suffix}")
 
 
-def check_target_specimen(path, e, n, seed=None):
+def check_target_specimen(path, e, n, seed=None, preparation="k0_search"):
     """(Specimen, exact engine state, None) if `path` is a usable campaign-1 specimen at e
     (|e_specimen - e| <= 0.005, n particles, the seed if given, made by the current procedure
     version and the current engine_ext build, with a verified engine-state sidecar);
@@ -60,6 +64,9 @@ def check_target_specimen(path, e, n, seed=None):
     if prm.get("procedure_version") != S.PROCEDURE_VERSION or int(prm.get("campaign", 0)) != 1 or prm.get("poly"):
         return None, None, (f"made by another procedure (campaign {prm.get('campaign')}, version "
                             f"{prm.get('procedure_version')}, current {S.PROCEDURE_VERSION})")
+    want = dataclasses.asdict(S.preparation_procedure(preparation))
+    if prm.get("procedure_parameters") != want:
+        return None, None, f"prepared otherwise than the '{preparation}' preparation ({prm.get('procedure_parameters')})"
     if prm.get("engine_build") != S.engine_fingerprint():
         return None, None, (f"made by another engine build ({prm.get('engine_build')}; current "
                             f"{S.engine_fingerprint()})")
@@ -81,7 +88,8 @@ def _lock_path(p):
     return lock_path(p, "campaign1_specimen")
 
 
-def target_specimen(e, mode="quick", n=None, seed=SPECIMEN_SEED, cache=None, threads=1, quiet=False):
+def target_specimen(e, mode="quick", n=None, seed=SPECIMEN_SEED, cache=None, threads=1, quiet=False,
+                    preparation="k0_search"):
     """(path, Specimen, exact engine state) of the campaign-1 specimen at void ratio e (within 0.005)
     in `cache` (a SpecimenCache; default SpecimenCache.default()): reused when
     check_target_specimen accepts it, otherwise made (studies.specimen.build: K0 compaction
@@ -93,21 +101,21 @@ def target_specimen(e, mode="quick", n=None, seed=SPECIMEN_SEED, cache=None, thr
     cache = cache or SpecimenCache.default()
     if n is None:
         n = QUICK["n_particles"] if mode == "quick" else REFERENCE_N[min(REFERENCE_N, key=lambda x: abs(x - e))]
-    p = target_specimen_file(cache, mode, e, n, seed)
-    spec, state, why = check_target_specimen(p, e, n, seed)
+    p = target_specimen_file(cache, mode, e, n, seed, preparation)
+    spec, state, why = check_target_specimen(p, e, n, seed, preparation)
     if spec is not None:
         return p, spec, state
     p.parent.mkdir(parents=True, exist_ok=True)
     with FileLock(_lock_path(p)):
-        spec, state, why = check_target_specimen(p, e, n, seed)   # another job may have made it meanwhile
+        spec, state, why = check_target_specimen(p, e, n, seed, preparation)   # another job may have made it
         if spec is not None:
             return p, spec, state
         log(f"[specimen] {p}: {why}; making a {n}-particle campaign-1 specimen at e = {float(e):g} "
-            f"(seed {seed}, studies.specimen)", quiet)
+            f"(seed {seed}, studies.specimen, preparation {preparation})", quiet)
         t0 = time.perf_counter()
         S.build(1, float(e), int(n), p, report=str(p.with_suffix(".report.json")), seed=int(seed),
-                threads=int(threads), quiet=quiet, cache=cache)
-        spec, state, why = check_target_specimen(p, e, n, seed)
+                threads=int(threads), quiet=quiet, cache=cache, proc=S.preparation_procedure(preparation))
+        spec, state, why = check_target_specimen(p, e, n, seed, preparation)
         if spec is None:
             raise RuntimeError(f"{p}: the specimen just made is not usable: {why}")
         log(f"[specimen] saved {p}: e = {specimen_void_ratio(spec):.4f} ({time.perf_counter() - t0:.0f} s)", quiet)
@@ -135,7 +143,8 @@ def run_specimen(cfg, quiet=False):
                                       cfg["threads"], quiet)
         return spec, state, p
     p, spec, state = target_specimen(cfg["e_label"], cfg["mode"], cfg["n_particles"], cfg["seed"],
-                                     SpecimenCache.at(cfg["cache_dir"]), cfg["threads"], quiet)
+                                     SpecimenCache.at(cfg["cache_dir"]), cfg["threads"], quiet,
+                                     cfg.get("preparation", "k0_search"))
     return spec, state, p
 
 

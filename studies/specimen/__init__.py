@@ -89,15 +89,16 @@ from studies.specimen.files import (STATE_FORMAT, STATE_SUFFIX, EngineStateError
                                     load_simulation, material_record, save_simulation, specimen_walls,
                                     state_path_for)
 from studies.specimen.procedure import (DEFAULT_PROCEDURE, KNOB_MAX, MU_R_MAX, PROCEDURE,
-                                        PROCEDURE_VERSION, Procedure, cache_key, check_size, compaction_friction,
-                                        engine_fingerprint, make_cloud, run_trial, specimen_radii, void_ratio)
+                                        PREPARATIONS, PROCEDURE_VERSION, Procedure, cache_key, check_size,
+                                        compaction_friction, engine_fingerprint, make_cloud, preparation_procedure,
+                                        run_trial, specimen_radii, void_ratio)
 from studies.specimen.report import simulation_report, specimen_report_from_file
 from studies.specimen.search import (PRIOR_KNOB_E, SearchFailed, TargetUnreachable, load_trial_log,
                                      make_specimen, search_knob)
 from studies.specimen.yade_vtk import export_vtk, yade_round_trip
 
 __all__ = [
-    "build", "cache_key", "Campaign", "campaign", "check_size", "compaction_friction", "DEFAULT_PROCEDURE",
+    "PREPARATIONS", "preparation_procedure", "build", "cache_key", "Campaign", "campaign", "check_size", "compaction_friction", "DEFAULT_PROCEDURE",
     "engine_fingerprint", "engine_walls", "EngineStateError", "exact_state", "export_vtk", "family", "FAMILY_SIZES",
     "KNOB_MAX", "load_simulation", "load_trial_log", "main", "make_cloud", "make_specimen", "material_record",
     "MU_R_MAX", "PRIOR_KNOB_E", "PROCEDURE", "Procedure", "PROCEDURE_VERSION", "quick_specimen", "run_trial",

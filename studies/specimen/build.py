@@ -9,19 +9,21 @@ from typing import Optional, Sequence
 
 from studies.specimen.cache import SpecimenCache, specimen_name
 from studies.specimen.files import save_simulation, state_path_for
-from studies.specimen.procedure import KNOB_MAX, MU_R_MAX, PROCEDURE_VERSION, engine_fingerprint
+from studies.specimen.procedure import (DEFAULT_PROCEDURE, KNOB_MAX, MU_R_MAX, PROCEDURE_VERSION, Procedure,
+                                        engine_fingerprint)
 from studies.specimen.report import jsonable, simulation_report, write_json
 from studies.specimen.search import make_specimen
 from studies.specimen_io import SpecimenFileError, load_specimen, read_meta
 
 def build(campaign_no: int, e_target: float, n: int, out, report: Optional[str] = None, seed: int = 0,
           threads: int = 1, poly: bool = False, tol: float = 0.005, quiet: bool = False,
-          max_trials: int = 8, cache: Optional[SpecimenCache] = None, store: bool = True) -> dict:
+          max_trials: int = 8, cache: Optional[SpecimenCache] = None, store: bool = True,
+          proc: Procedure = DEFAULT_PROCEDURE) -> dict:
     """make_specimen + save (specimen, engine-state sidecar, optional JSON report). Returns the report.
     cache: where the search's cloud and trials are kept (default SpecimenCache.default())."""
     t0 = time.perf_counter()
     sim, info = make_specimen(campaign_no, e_target, n=n, seed=seed, threads=threads, poly=poly, tol=tol,
-                              max_trials=max_trials, quiet=quiet, cache=cache, store=store)
+                              max_trials=max_trials, quiet=quiet, cache=cache, store=store, proc=proc)
     camp = info["campaign"]
     rep = simulation_report(sim, camp, e_target, info)
     params = {"campaign": campaign_no, "poly": poly, "e_target": e_target, "e_tolerance": tol, "n": n,

@@ -51,6 +51,19 @@ class Procedure:
 
 
 DEFAULT_PROCEDURE = Procedure()
+# Named preparations (campaign 1's --preparation). 'slow': every stage at I <= 1e-4 and no local
+# damping (issue 9's preparation cell), against the default's I = 1e-3 compaction with 0.2 damping.
+PREPARATIONS = {
+    "k0_search": DEFAULT_PROCEDURE,
+    "slow": dataclasses.replace(DEFAULT_PROCEDURE, gas_inertial_number=1e-4, compaction_inertial_number=1e-4,
+                                local_damping=0.0),
+}
+
+
+def preparation_procedure(name: str) -> Procedure:
+    if name not in PREPARATIONS:
+        raise ValueError(f"preparation = {name!r}: allowed {', '.join(PREPARATIONS)}")
+    return PREPARATIONS[name]
 
 
 def compaction_friction(knob: float, camp: Campaign) -> Tuple[float, float]:
