@@ -217,6 +217,28 @@ def test_stop_rule_forced_threshold(tiny_specimen, tmp_path):
     assert sum(rose["0"]["zx"]["share"]) == pytest.approx(1.0)
     # ESRR definition and a constant volume
     assert rows[:, c1.COL["ESRR"]] == pytest.approx(1 - p / p[0], abs=1e-12)
+    # the keys every campaign-1 summary carries (issue 9), each against the time series it came from
+    assert s["phase_transformation_detected"] is (s["phase_transformation"] is not None)
+    assert s["boundary"] == "periodic" and s["preparation"]["name"] == "studies.specimen.k0_compaction_friction_search"
+    assert s["preparation"]["parameters"]["procedure_parameters"]["compaction_inertial_number"] == 1e-3
+    C0 = rows[0]
+    assert s["rattler_fraction_initial"] == pytest.approx(C0[C["N0_frac"]] + C0[C["N1_frac"]], abs=1e-12)
+    j = int(np.argmin(np.diff(np.log10(np.maximum(p, 1e-12)))))
+    assert s["Z_no_rattlers_at_collapse"] == pytest.approx(rows[j, C["Zm"]]) and s["Z_at_collapse"] == rows[j, C["Z"]]
+    assert s["e_global"] == s["e_specimen"] and 0 < s["n_interior"] < N_TINY
+    # the fabric tensor columns give the principal values stored beside them (1e-12)
+    P = np.array([[C0[C["Phi_xx"]], C0[C["Phi_xy"]], C0[C["Phi_zx"]]], [C0[C["Phi_xy"]], C0[C["Phi_yy"]],
+                  C0[C["Phi_yz"]]], [C0[C["Phi_zx"]], C0[C["Phi_yz"]], C0[C["Phi_zz"]]]])
+    assert np.sort(np.linalg.eigvalsh(P))[::-1] == pytest.approx([C0[C["Phi1"]], C0[C["Phi2"]], C0[C["Phi3"]]],
+                                                                abs=1e-12)
+    # the contact network of the final state: as many contacts as the last row counts, branches of
+    # length d (1 - overlap) for these equal spheres (overlaps under 5 % of d)
+    net = np.load(d / "network" / "final.npz")
+    assert len(net["normal_force_N"]) == rows[-1, C["n_contacts"]]
+    L = np.linalg.norm(net["branch_m"], axis=1) / c1.CAMPAIGN.diameter_m
+    assert np.all((L <= 1.0) & (L > 0.95))
+    for f in ("network.png", "directions.csv", "directions.json", "directions.png", "phid_halfcycle.png"):
+        assert (d / f).exists(), f
 
 
 def _read_rows(path):
