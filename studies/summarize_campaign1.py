@@ -225,6 +225,26 @@ def findings(runs):
                    "threshold, so the lower value cannot go below it)" if d else "")) or "none",
                  status(None if not d else all(a >= 1e-2 for _, _, a, _ in d))))
 
+    # 10. every path outlives the 10-cycle ramp (Fig. 4.21: RSN 0, RSN 1 and SHV in the 11th cycle)
+    done = [s for s in runs if s.get("liquefied") or s.get("stop_reason") == "max_cycles"]
+    ramp = max([float((s.get("parameters") or {}).get("ramp_cycles", 10.0)) for s in done] or [10.0])
+    early = [s for s in done if s.get("liquefied") and s["cycles_to_liquefaction"] <= ramp + 1.0]
+    rows.append(("Every path outlives the amplitude ramp", f"yes: still standing in the {int(ramp) + 1}th cycle",
+                 (f"{len(done) - len(early)} of {len(done)} runs pass cycle {ramp + 1:g}; liquefied by then: " +
+                  (", ".join(f"{s['path']} e={float(s['e']):g} at {s['cycles_to_liquefaction']:.2f}" for s in early)
+                   or "none")) if done else "no finished run",
+                 status(None if not done else not early)))
+
+    # 11. SH and Rayleigh paths show phase transformation (cyclic mobility)
+    sr = [s for s in runs if s["_family"] in ("sh", "rayleigh") and "phase_transformation" in s]
+    pt = [s for s in sr if s.get("phase_transformation") is not None]
+    rows.append(("Phase transformation (dilative turn) on SH and Rayleigh paths", "yes, cyclic mobility",
+                 (f"detected on {len(pt)} of {len(sr)} SH/Rayleigh runs: " +
+                  ", ".join(f"{s['path']} e={float(s['e']):g}: " +
+                            (f"cycle {s['phase_transformation']['cycle']:.2f}" if s.get('phase_transformation')
+                             else "none") for s in sr)) if sr else "no SH or Rayleigh run",
+                 status(None if not sr else len(pt) == len(sr))))
+
     # 9. zero-stress state never reached
     zs = [s for s in runs if s.get("zero_stress_reached") is not None and s.get("liquefied")]
     rows.append(("Zero-stress state (p' = 0)", "never reached",

@@ -1,0 +1,229 @@
+"""Campaign 1 fidelity matrix (issue 9): one table and one figure per diagnostic cell, from the
+runs its yade-batch tables wrote.
+
+    /usr/bin/python3 studies/campaign1_fidelity.py [--out results/campaign1_fidelity]
+
+Cells (each variant: a run folder and a filter on its summary.json files; tables in
+studies/tables/):
+- rate: SHV and RSN 0 at 240, 120, 60 Hz (campaign1_rate_e079.table);
+- size: 2000 against 8000 periodic spheres (campaign1_size_e079.table);
+- preparation: the default specimen search against the slow one (campaign1_prep_e079.table);
+- e_meaning: the periodic e = 0.79 specimen, the thesis's six-wall box, and a periodic specimen
+  at the box's interior e (campaign1_emeaning.table);
+- density: the nine quick paths at e = 0.79 and 0.75 (campaign1_quick_e079 / _e075.table).
+
+Every row gives cycles to liquefaction, whether phase transformation occurs (and when), NDE and
+RNDE at liquefaction, Z and Z without rattlers at the start of the collapse, I at phase
+transformation, e (whole specimen and interior), boundary and preparation. Runs written before
+these keys existed get them from their timeseries.csv (collapse = the output at the start of
+the interval with the largest drop of log10 p'). Writes OUT/matrix.md, OUT/matrix.json and
+OUT/<cell>_p_vs_cycle.png; the thesis-against-this-project rows of the density cell come from
+studies/summarize_campaign1.findings."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:   # run as a script
+    sys.path.insert(0, str(ROOT))
+from studies import summarize_campaign1 as SC  # noqa: E402
+from studies.campaign1.measures import collapse_index  # noqa: E402
+
+R = "results/campaign1/"
+F240 = dict(root=R + "rate/f240")
+CELLS = [
+    ("rate", "Loading rate: SHV and Rayleigh RSN 0, 2000 spheres, e = 0.79 (cause 3)",
+     [("240 Hz", F240), ("120 Hz", dict(root=R + "rate/f120")), ("60 Hz", dict(root=R + "rate/f60"))]),
+    ("size", "Size: 2000 against 8000 periodic spheres at 240 Hz, e = 0.79 (cause 4)",
+     [("N = 2000", F240), ("N = 8000", dict(root=R + "size/n8000"))]),
+    ("preparation", "Preparation: the default specimen search (I = 1e-3, local damping 0.2) against the slow "
+                    "one (I = 1e-4, no damping), e = 0.79, 240 Hz (cause 2)",
+     [("default k0_search", F240), ("slow", dict(root=R + "prep"))]),
+    ("e_meaning", "Meaning of e and boundary: periodic e = 0.79, the thesis's six-wall box, and a periodic "
+                  "specimen at the box's interior e, 240 Hz (causes 1 and 5)",
+     [("periodic e = 0.79", F240), ("six walls", dict(root=R + "emeaning", boundary="six_walls")),
+      ("periodic e = 0.69", dict(root=R + "emeaning", e=0.69))]),
+    ("density", "Density: the nine quick paths at e = 0.79 and 0.75, 240 Hz",
+     [("e = 0.79", dict(root=R + "quick", e=0.79)), ("e = 0.75", dict(root=R + "quick", e=0.75))]),
+]
+
+
+def _boundary(s):
+    b = s.get("boundary", "periodic")
+    return "six_walls" if b in ("box", "six_walls") else b
+
+
+def _runs(variant):
+    out = []
+    for p in sorted((ROOT / variant["root"]).glob("*/summary.json")):
+        try:
+            s = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+        if "e" in variant and abs(float(s["e"]) - variant["e"]) > 1e-9:
+            continue
+        if _boundary(s) != variant.get("boundary", "periodic"):
+            continue
+        s["_dir"] = p.parent
+        out.append(s)
+    return out
+
+
+def _row(s, rnde):
+    ser = SC._read_series(s["_dir"])
+    liq = bool(s.get("liquefied"))
+    jc = collapse_index(ser["p_kPa"]) if (liq and ser is not None) else None
+    pt = s.get("phase_transformation")
+
+    def at(col):
+        return None if jc is None or col not in ser else float(ser[col][jc])
+    rattler0 = s.get("rattler_fraction_initial")
+    if rattler0 is None and ser is not None:
+        rattler0 = float(ser["N0_frac"][0] + ser["N1_frac"][0])
+    prep = s.get("preparation") or {}
+    pp = (prep.get("parameters") or {}).get("procedure_parameters") or {}
+    return dict(label=s["label"], path=s["path"], n=s["n_particles"], f_hz=s["frequency_hz"],
+                e_specimen=s.get("e_specimen"), e_interior=s.get("e_interior"), boundary=_boundary(s),
+                preparation=(prep.get("name") or "studies.specimen.k0_compaction_friction_search") +
+                (f" (I = {pp['compaction_inertial_number']:g}, damping {pp['local_damping']:g})" if pp else ""),
+                stop=s.get("stop_reason"), liquefied=liq,
+                cycles=s.get("cycles_to_liquefaction") if liq else s.get("cycles_run"),
+                pt=pt is not None, pt_cycle=None if pt is None else pt["cycle"], I_pt=None if pt is None else pt["I"],
+                nde=s.get("nde_at_liquefaction"), rnde=rnde,
+                Z_collapse=s.get("Z_at_collapse", at("Z")), Zm_collapse=s.get("Z_no_rattlers_at_collapse", at("Zm")),
+                rattler_initial=rattler0, K0=s.get("K0_initial"), wall_s=s.get("wall_time_total_s", s.get("wall_time_s")),
+                _series=ser, _summary=s)
+
+
+def _rnde(runs):
+    shv = {float(s["e"]): s for s in runs if s["path"] == "SHV" and s.get("liquefied")}
+    out = {}
+    for s in runs:
+        ref = shv.get(float(s["e"]))
+        out[s["label"]] = (s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
+                           if ref is not None and s.get("liquefied") else None)
+    return out
+
+
+def _f(x, fmt="{:.3f}"):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    return fmt.format(x)
+
+
+def gather():
+    cells = []
+    for key, title, variants in CELLS:
+        vs = []
+        for name, v in variants:
+            runs = _runs(v)
+            rn = _rnde(runs)
+            rows = sorted((_row(s, rn[s["label"]]) for s in runs),
+                          key=lambda r: (SC.FAMILY_ORDER.index(SC._family(r["path"])), SC._param(r["path"]) or 0.0))
+            vs.append(dict(name=name, root=v["root"], rows=rows))
+        cells.append(dict(key=key, title=title, variants=vs))
+    return cells
+
+
+def markdown(cells):
+    L = ["# Campaign 1 fidelity matrix", "",
+         "Written by `studies/campaign1_fidelity.py` from the runs of the tables in studies/tables/. Quick mode: "
+         "2000 spheres unless N says otherwise, frequency as given (the thesis: 5 Hz, 16,672 spheres). p' in kPa, "
+         "compression-positive. PT: the runner's operational phase transformation (summary.json "
+         "`max_inertial_number_definition`). Collapse: the output at the start of the interval with the largest "
+         "drop of log10 p'. Zm = Z without rattlers (fewer than 2 contacts). RNDE = NDE / NDE(SHV) within "
+         "the same variant. Runs that hit 40 cycles without liquefying show their cycles run.", ""]
+    for c in cells:
+        L += [f"## {c['key']}: {c['title']}", "",
+              "| variant | path | N | f [Hz] | e | e interior | K0 | liquefied at cycle | PT (cycle) | NDE | RNDE | "
+              "Z / Zm at collapse | rattlers initially | I at PT | wall [s] |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        for v in c["variants"]:
+            if not v["rows"]:
+                L.append(f"| {v['name']} | (no runs in {v['root']}) |" + " |" * 13)
+            for r in v["rows"]:
+                liq = _f(r["cycles"]) if r["liquefied"] else f"not by {_f(r['cycles'], '{:.1f}')} ({r['stop']})"
+                L.append(f"| {v['name']} | {r['path']} | {r['n']} | {r['f_hz']:g} | {_f(r['e_specimen'], '{:.4f}')} | "
+                         f"{_f(r['e_interior'], '{:.3f}')} | {_f(r['K0'])} | {liq} | "
+                         f"{'yes (' + _f(r['pt_cycle'], '{:.2f}') + ')' if r['pt'] else 'no'} | {_f(r['nde'], '{:.4g}')} | "
+                         f"{_f(r['rnde'])} | {_f(r['Z_collapse'])} / {_f(r['Zm_collapse'])} | "
+                         f"{_f(r['rattler_initial'])} | {_f(r['I_pt'], '{:.1e}')} | {_f(r['wall_s'], '{:.0f}')} |")
+        L.append("")
+    return "\n".join(L)
+
+
+def figure(cell, out):
+    from matplotlib.figure import Figure
+    paths = sorted({r["path"] for v in cell["variants"] for r in v["rows"]},
+                   key=lambda p: (SC.FAMILY_ORDER.index(SC._family(p)), SC._param(p) or 0.0))
+    if not paths:
+        return None
+    ncol = min(3, len(paths))
+    nrow = int(math.ceil(len(paths) / ncol))
+    fig = Figure(figsize=(4.2 * ncol, 3.2 * nrow), constrained_layout=True)
+    for k, p in enumerate(paths):
+        ax = fig.add_subplot(nrow, ncol, k + 1)
+        for v in cell["variants"]:
+            for r in v["rows"]:
+                if r["path"] == p and r["_series"] is not None:
+                    ax.semilogy(r["_series"]["cycle"], np.maximum(r["_series"]["p_kPa"], 1e-3), lw=0.7,
+                                label=v["name"])
+        ax.axvline(10.0, color="0.5", lw=0.6, ls=":")
+        ax.set_title(p, fontsize=8)
+        ax.set_xlabel("cycle")
+        ax.set_ylabel("p' [kPa]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=6)
+    fig.suptitle(f"{cell['key']}: p' against cycles (dotted: end of the amplitude ramp)", fontsize=9)
+    f = Path(out) / f"{cell['key']}_p_vs_cycle.png"
+    fig.savefig(f, dpi=110)
+    return f
+
+
+def thesis_rows(cells):
+    """summarize_campaign1.findings on the density cell's runs (both densities)."""
+    dens = next(c for c in cells if c["key"] == "density")
+    runs = []
+    for v in dens["variants"]:
+        for r in v["rows"]:
+            s = dict(r["_summary"], rnde=r["rnde"], _family=SC._family(r["path"]), _param=SC._param(r["path"]))
+            s["_esrr_fluct"] = SC.esrr_fluctuation(r["_series"], s.get("outputs_per_cycle"))
+            s["_z_collapse"] = SC.z_at_collapse_start(r["_series"])
+            runs.append(s)
+    return SC.findings(runs) if runs else []
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "results" / "campaign1_fidelity"))
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cells = gather()
+    md = markdown(cells)
+    th = thesis_rows(cells)
+    md += "\n## Thesis against this project (density cell: both quick campaigns)\n\n| finding | thesis | this project " \
+          "| status |\n|---|---|---|---|\n" + "".join(f"| {f} | {t} | {r} | {st} |\n" for f, t, r, st in th)
+    (out / "matrix.md").write_text(md, encoding="utf-8")
+    clean = [dict(c, variants=[dict(v, rows=[{k: x for k, x in r.items() if not k.startswith("_")} for r in v["rows"]])
+                               for v in c["variants"]]) for c in cells]
+    (out / "matrix.json").write_text(json.dumps(dict(cells=clean, thesis=[dict(finding=f, thesis=t, this_project=r,
+                                                                               status=st) for f, t, r, st in th]),
+                                                indent=1, sort_keys=True, default=str), encoding="utf-8")
+    for c in cells:
+        figure(c, out)
+    n = sum(len(v["rows"]) for c in cells for v in c["variants"])
+    print(f"[fidelity] {n} runs in {len(cells)} cells -> {out / 'matrix.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
