@@ -153,7 +153,7 @@ strains are compression-positive.** Shear strains are displacement-gradient comp
 | file | content |
 |---|---|
 | `timeseries.csv` | one row per output interval ({cfg['output_interval_s']:.4g} s), `#` header lines state units and conventions; columns below |
-| `summary.json` | path, e, liquefied, cycles_to_liquefaction, nde_at_liquefaction, rnde (NDE / NDE of SHV at the same e; null until SHV has run alongside in the same --out), z_at_liquefaction, max_inertial_number, frequency_hz, n_particles, wall_time_s, parameters, seed, specimen file and checksum |
+| `summary.json` | path, e, liquefied, cycles_to_liquefaction, nde_at_liquefaction, rnde (NDE / NDE of SHV at the same e; null until SHV has run alongside in the same --out), phase_transformation_detected and cycles_to_phase_transformation, Z and Z without rattlers (Zm) initially and at the start of the collapse, rattler fractions, boundary (periodic or six_walls), preparation (procedure and parameters), e_global and e_interior (the central half of the cell, by particle centres), the directions findings, z_at_liquefaction, max_inertial_number, frequency_hz, n_particles, wall_time_s, parameters, seed, specimen file and checksum |
 | `rose.json`, `rose.npz` | rose data: contact normals projected on the xy, yz, zx planes, 10° bins over [0°, 180°) (n and −n are one direction); per bin the share of contacts and the mean projected normal force (N). Snapshots: `0` (before loading), the outputs nearest cycles 0.25, 0.5, 0.75, 1 (1st cycle) and 10.25 … 11 (11th cycle), and `final`. npz keys `<snapshot>__<plane>__share`, `<snapshot>__<plane>__mean_projected_normal_force_N`, `<snapshot>__cycle`, `bin_edges_deg` |
 | `final_state.npz` | the engine state at the end (`sim.get_state()`, keys `state__*`); absent after a wall-clock stop |
 | `checkpoint.npz` | only while a run is unfinished: engine state, time-series rows, controller and run parameters; a rerun resumes from it |
@@ -163,7 +163,10 @@ strains are compression-positive.** Shear strains are displacement-gradient comp
 | `phid_vs_time.png` | Φ_d vs time, with the zero-strain and extreme-strain positions marked |
 | `fs_vs_time.png` | f_s and f_r vs time |
 | `inertial_vs_time.png` | inertial number vs time with the 1e-3 and 2.5e-3 limits |
-| `rose.png` | rose diagrams (share of contacts) per snapshot and plane |
+| `rose.png` | rose diagrams (share of contacts) per snapshot and plane, the in-plane σ1 direction in red |
+| `directions.csv`, `directions.json`, `directions.png` | principal directions (degrees, folded to (−90°, 90°]) of σ, ε, Φ and their increments Δσ, Δε, ΔΦ on the xy, yz, zx planes at every output; the json holds the initial tilts of σ1 and Φ1 from z, the 3-D angles (Δε)1–(ΔΦ)1, (Δσ)1–(ΔΦ)1, ε1–Φ1, σ1–Φ1 at the start of the collapse, and Φ_d every half cycle (studies/campaign1/directions.py) |
+| `phid_halfcycle.png` | Φ_d every half cycle, against cycles and against ESRR |
+| `network/<snapshot>.npz`, `network.png` | the contact network at each rose snapshot (centre of i, branch i→j in m, normal force in N) and force-chain pictures of a slab 2 d thick through the centre on the xz and yz planes, width and colour by normal force |
 
 ## Time-series columns
 | name | unit | meaning |
