@@ -174,7 +174,7 @@ def figure(cell, out):
         for v in cell["variants"]:
             for r in v["rows"]:
                 if r["path"] == p and r["_series"] is not None:
-                    ax.semilogy(r["_series"]["cycle"], np.maximum(r["_series"]["p_kPa"], 1e-3), lw=0.7,
+                    ax.plot(r["_series"]["cycle"], r["_series"]["p_kPa"], lw=0.7,
                                 label=v["name"])
         ax.axvline(10.0, color="0.5", lw=0.6, ls=":")
         ax.set_title(p, fontsize=8)
@@ -201,6 +201,63 @@ def thesis_rows(cells):
     return SC.findings(runs) if runs else []
 
 
+BOX_SPECIMEN = "results/specimens/box/c1box_n2000_s0.npz"
+THESIS_BOX_D = 25.0            # the thesis's box: 10 mm of 0.4 mm spheres
+LAYER_CUTS_D = (1.0, 2.0, 3.0)
+
+
+def wall_layers(out):
+    """The box specimen's solid fraction against the distance to the nearest wall, and what the
+    same wall layer means for the thesis's 25 d box: its interior e for a whole-box e of 0.79 and
+    0.75, the layer's solid-fraction deficit taken as measured here. Markdown lines, a dict and
+    OUT/wall_layers.png; nothing when the box specimen is not made."""
+    from studies import specimen_io
+    from studies.campaign1 import box
+    p = ROOT / BOX_SPECIMEN
+    if not p.is_file():
+        return [f"(no box specimen at {BOX_SPECIMEN}: run studies/tables/campaign1_emeaning.table)"], {}
+    spec = specimen_io.load_specimen(str(p))
+    L = np.diag(np.asarray(spec.cell_H_m))
+    prof = box.wall_layer_profile(spec.positions_m, spec.radii_m, L)
+    e_box = float(spec.summary()["void_ratio"])
+    rows, res = [], dict(box_d=prof["box_d"].tolist(), e_box=e_box, cuts={})
+    for cut in LAYER_CUTS_D:
+        eg_box, ei = box.global_void_ratio_of_a_box(prof, float(np.mean(prof["box_d"])), cut)
+        eg_25, _ = box.global_void_ratio_of_a_box(prof, THESIS_BOX_D, cut)
+        dw, sol = prof["distance_d"], prof["solid"]
+        deficit = float(sol[dw >= cut].mean() - sol[dw < cut].mean())
+        w25 = 1.0 - (1.0 - 2.0 * cut / THESIS_BOX_D) ** 3
+        implied = {str(eg): 1.0 / (1.0 / (1.0 + eg) + w25 * deficit) - 1.0 for eg in (0.79, 0.75)}
+        res["cuts"][str(cut)] = dict(e_interior=ei, e_global_this_box=eg_box, e_global_25d=eg_25,
+                                     solid_fraction_deficit=deficit, layer_share_25d=w25,
+                                     thesis_interior_e_for_global=implied)
+        rows.append(f"| {cut:g} | {ei:.3f} | {eg_box:.3f} | {eg_25:.3f} | {deficit:.4f} | {w25:.3f} | "
+                    f"{implied['0.79']:.3f} | {implied['0.75']:.3f} |")
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(6.5, 3.8), constrained_layout=True)
+    ax = fig.add_subplot(111)
+    ed = prof["bin_edges_d"]
+    ax.step(ed[:-1], prof["solid_fraction"], where="post", color="k", lw=0.9)
+    ax.axhline(1.0 / (1.0 + e_box), color="b", ls=":", lw=0.8, label=f"whole box (e = {e_box:.3f})")
+    ax.set_xlabel("distance to the nearest wall [d]")
+    ax.set_ylabel("solid fraction")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"box specimen ({BOX_SPECIMEN}), {len(spec.radii_m)} spheres, "
+                 f"{np.mean(prof['box_d']):.1f} d wide", fontsize=8)
+    fig.savefig(Path(out) / "wall_layers.png", dpi=110)
+    L_md = ["## Wall layers: the box specimen's e near and away from its walls", "",
+            f"Solid fraction against the distance to the nearest wall (2e6 seeded Monte-Carlo points), box specimen "
+            f"`{BOX_SPECIMEN}` ({np.mean(prof['box_d']):.1f} d wide, e = {e_box:.4f}); figure `wall_layers.png`. "
+            "Each row splits the box at a distance `cut` from the walls: the interior's e, the whole-box e this "
+            "split reproduces, the whole-box e the same layer and interior give in the thesis's 25 d box, the "
+            "layer's solid-fraction deficit, its share of a 25 d box, and the interior e a 25 d box of whole-box "
+            "e = 0.79 or 0.75 then has (the deficit taken as measured here).", "",
+            "| cut [d] | e interior | e whole box (this box) | e whole box (25 d box) | solid deficit of the layer | "
+            "layer share (25 d) | thesis interior e at e = 0.79 | at e = 0.75 |", "|---|---|---|---|---|---|---|---|"]
+    return L_md + rows + [""], res
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default=str(ROOT / "results" / "campaign1_fidelity"))
@@ -212,10 +269,12 @@ def main(argv=None):
     th = thesis_rows(cells)
     md += "\n## Thesis against this project (density cell: both quick campaigns)\n\n| finding | thesis | this project " \
           "| status |\n|---|---|---|---|\n" + "".join(f"| {f} | {t} | {r} | {st} |\n" for f, t, r, st in th)
+    wl_md, wl = wall_layers(out)
+    md += "\n" + "\n".join(wl_md)
     (out / "matrix.md").write_text(md, encoding="utf-8")
     clean = [dict(c, variants=[dict(v, rows=[{k: x for k, x in r.items() if not k.startswith("_")} for r in v["rows"]])
                                for v in c["variants"]]) for c in cells]
-    (out / "matrix.json").write_text(json.dumps(dict(cells=clean, thesis=[dict(finding=f, thesis=t, this_project=r,
+    (out / "matrix.json").write_text(json.dumps(dict(cells=clean, wall_layers=wl, thesis=[dict(finding=f, thesis=t, this_project=r,
                                                                                status=st) for f, t, r, st in th]),
                                                 indent=1, sort_keys=True, default=str), encoding="utf-8")
     for c in cells:

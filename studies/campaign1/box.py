@@ -90,3 +90,38 @@ def measure_row(sim, V0_m3):
     row += [sc[i, j] / 1e3 for _, i, j in _COMPONENTS] + [np.trace(sc) / 3e3, float(cube["n_particles"])]
     row.append(sim.volume_m3 / V0_m3 - 1.0)
     return row
+
+
+LAYER_BIN_D = 0.25     # width of the wall-distance bins, in mean diameters
+
+
+def wall_layer_profile(positions_m, radii_m, box_m, n_points=2_000_000, seed=0, max_d=5.0):
+    """The solid fraction of a walled box against the distance to the nearest wall, measured by
+    seeded Monte-Carlo points (a point is solid when it lies inside its nearest sphere). Returns
+    dict(bin_edges_d, solid_fraction, points, distance_d, solid) with distances in mean
+    diameters; box_m: the box's edge lengths (walls at 0 and L on each axis)."""
+    from scipy.spatial import cKDTree
+    x, r, L = np.asarray(positions_m, float), np.asarray(radii_m, float), np.asarray(box_m, float)
+    d = 2.0 * float(np.mean(r))
+    P = np.random.default_rng(seed).uniform(0.0, 1.0, (int(n_points), 3)) * L
+    dist, idx = cKDTree(x).query(P)
+    solid = dist < r[idx]
+    dw = np.min(np.minimum(P, L - P), axis=1) / d
+    edges = np.arange(0.0, max_d + 1e-9, LAYER_BIN_D)
+    k = np.digitize(dw, edges) - 1
+    ok = (k >= 0) & (k < len(edges) - 1)
+    cnt = np.bincount(k[ok], minlength=len(edges) - 1)
+    sol = np.bincount(k[ok], weights=solid[ok], minlength=len(edges) - 1)
+    return dict(bin_edges_d=edges, solid_fraction=np.where(cnt > 0, sol / np.maximum(cnt, 1), np.nan),
+                distance_d=dw, solid=solid, box_d=L / d)
+
+
+def global_void_ratio_of_a_box(profile, side_d, cut_d):
+    """(e_global, e_interior) of a cubic box side_d diameters wide whose layer within cut_d of
+    the walls has this profile's mean solid fraction there, and whose interior has the
+    profile's solid fraction beyond cut_d: the measured wall layer carried to another box size."""
+    dw, solid = profile["distance_d"], profile["solid"]
+    f_in, f_layer = float(solid[dw >= cut_d].mean()), float(solid[dw < cut_d].mean())
+    w = 1.0 - (1.0 - 2.0 * cut_d / side_d) ** 3
+    f = w * f_layer + (1.0 - w) * f_in
+    return 1.0 / f - 1.0, 1.0 / f_in - 1.0
