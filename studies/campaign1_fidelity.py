@@ -10,30 +10,31 @@ studies/tables/):
 - preparation: the default specimen search against the slow one (campaign1_prep_e079.table);
 - e_meaning: the periodic e = 0.79 specimen, the thesis's six-wall box, and a periodic specimen
   at the box's interior e (campaign1_emeaning.table);
-- density: the nine quick paths at e = 0.79 and 0.75 (campaign1_quick_e079 / _e075.table).
+- density: the nine quick paths on periodic specimens of e = 0.79 and 0.75, the specimen's own e
+  (campaign1_density_e079 / _e075.table);
+- defaults: the nine quick paths on the chosen defaults, the thesis's e = 0.79 and 0.75 read as
+  whole-box values (campaign1_quick_e079 / _e075.table).
 
 Every row gives cycles to liquefaction, whether phase transformation occurs (and when), NDE and
 RNDE at liquefaction, Z and Z without rattlers at the start of the collapse, I at phase
 transformation, e (whole specimen and interior), boundary and preparation. Runs written before
 these keys existed get them from their timeseries.csv (collapse = the output at the start of
 the interval with the largest drop of log10 p'). Writes OUT/matrix.md, OUT/matrix.json and
-OUT/<cell>_p_vs_cycle.png; the thesis-against-this-project rows of the density cell come from
-studies/summarize_campaign1.findings."""
+OUT/<cell>_p_vs_cycle.png; the thesis-against-this-project rows of the defaults and density cells
+come from studies/summarize_campaign1.findings."""
 from __future__ import annotations
 
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 
+from studies import summarize_campaign1 as SC
+from studies.campaign1.measures import collapse_index
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:   # run as a script
-    sys.path.insert(0, str(ROOT))
-from studies import summarize_campaign1 as SC  # noqa: E402
-from studies.campaign1.measures import collapse_index  # noqa: E402
 
 R = "results/campaign1/"
 F240 = dict(root=R + "rate/f240")
@@ -49,8 +50,13 @@ CELLS = [
                   "specimen at the box's interior e, 240 Hz (causes 1 and 5)",
      [("periodic e = 0.79", F240), ("six walls", dict(root=R + "emeaning", boundary="six_walls")),
       ("periodic e = 0.69", dict(root=R + "emeaning", e=0.69))]),
-    ("density", "Density: the nine quick paths at e = 0.79 and 0.75, 240 Hz",
-     [("e = 0.79", dict(root=R + "quick", e=0.79)), ("e = 0.75", dict(root=R + "quick", e=0.75))]),
+    ("density", "Density: the nine quick paths on periodic specimens of e = 0.79 and 0.75 (the specimen's own e), "
+                "240 Hz",
+     [("e = 0.79", dict(root=R + "density", e=0.79)), ("e = 0.75", dict(root=R + "density", e=0.75))]),
+    ("defaults", "The chosen defaults: the nine quick paths at the thesis's e = 0.79 and 0.75 read as whole-box "
+                 "values (--e-basis thesis_box: periodic specimens at the interior e 0.720 and 0.683), 240 Hz",
+     [("thesis e = 0.79", dict(root=R + "quick", e=0.79, e_basis="thesis_box")),
+      ("thesis e = 0.75", dict(root=R + "quick", e=0.75, e_basis="thesis_box"))]),
 ]
 
 
@@ -69,6 +75,8 @@ def _runs(variant):
         if "e" in variant and abs(float(s["e"]) - variant["e"]) > 1e-9:
             continue
         if _boundary(s) != variant.get("boundary", "periodic"):
+            continue
+        if s.get("e_basis", "specimen") != variant.get("e_basis", "specimen"):
             continue
         s["_dir"] = p.parent
         out.append(s)
@@ -188,9 +196,9 @@ def figure(cell, out):
     return f
 
 
-def thesis_rows(cells):
-    """summarize_campaign1.findings on the density cell's runs (both densities)."""
-    dens = next(c for c in cells if c["key"] == "density")
+def thesis_rows(cells, key):
+    """summarize_campaign1.findings on one cell's runs (both densities)."""
+    dens = next(c for c in cells if c["key"] == key)
     runs = []
     for v in dens["variants"]:
         for r in v["rows"]:
@@ -266,16 +274,18 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     cells = gather()
     md = markdown(cells)
-    th = thesis_rows(cells)
-    md += "\n## Thesis against this project (density cell: both quick campaigns)\n\n| finding | thesis | this project " \
-          "| status |\n|---|---|---|---|\n" + "".join(f"| {f} | {t} | {r} | {st} |\n" for f, t, r, st in th)
+    th = {}
+    for key, what in (("defaults", "the chosen defaults (thesis_box)"), ("density", "the specimen's own e")):
+        th[key] = thesis_rows(cells, key)
+        md += (f"\n## Thesis against this project: {what}, both quick campaigns\n\n| finding | thesis | this project "
+               "| status |\n|---|---|---|---|\n" + "".join(f"| {f} | {t} | {r} | {st} |\n" for f, t, r, st in th[key]))
     wl_md, wl = wall_layers(out)
     md += "\n" + "\n".join(wl_md)
     (out / "matrix.md").write_text(md, encoding="utf-8")
     clean = [dict(c, variants=[dict(v, rows=[{k: x for k, x in r.items() if not k.startswith("_")} for r in v["rows"]])
                                for v in c["variants"]]) for c in cells]
-    (out / "matrix.json").write_text(json.dumps(dict(cells=clean, wall_layers=wl, thesis=[dict(finding=f, thesis=t, this_project=r,
-                                                                               status=st) for f, t, r, st in th]),
+    (out / "matrix.json").write_text(json.dumps(dict(cells=clean, wall_layers=wl, thesis={k: [dict(finding=f, thesis=t, this_project=r, status=st)
+                                                                 for f, t, r, st in v] for k, v in th.items()}),
                                                 indent=1, sort_keys=True, default=str), encoding="utf-8")
     for c in cells:
         figure(c, out)

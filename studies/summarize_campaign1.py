@@ -23,10 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from studies.campaign1.measures import collapse_index
+
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:   # run as a script: studies/ is on the path, the repository is not
-    sys.path.insert(0, str(ROOT))
-from studies.campaign1.measures import collapse_index  # noqa: E402
 
 FAMILY_ORDER = ("sh", "love", "rayleigh")
 
@@ -56,14 +55,17 @@ def gather(roots):
                 continue
             s["_dir"] = str(p.parent)
             runs.append(s)
-    # one run per (path, e): the latest file wins if several roots hold the same label
+    # one run per (path, group): the latest file wins if several roots hold the same label
+    def group(s):   # runs compared with one another: the same e, meaning of e and boundary
+        b = s.get("boundary", "periodic")
+        return (float(s["e"]), s.get("e_basis", "specimen"), "six_walls" if b == "box" else b)
     best = {}
     for s in runs:
-        best[(s["path"], float(s["e"]))] = s
+        best[(s["path"],) + group(s)] = s
     out = list(best.values())
-    shv = {float(s["e"]): s for s in out if s["path"] == "SHV" and s.get("liquefied")}
+    shv = {group(s): s for s in out if s["path"] == "SHV" and s.get("liquefied")}
     for s in out:
-        ref = shv.get(float(s["e"]))
+        ref = shv.get(group(s))
         s["rnde"] = (s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
                      if ref is not None and s.get("liquefied") and ref.get("nde_at_liquefaction") else None)
         s["_family"] = _family(s["path"])

@@ -327,7 +327,7 @@ def test_resume_after_kill_is_bitwise(tiny_specimen, tmp_path):
     out_b = tmp_path / "killed"
     cmd = [sys.executable, str(ROOT / "studies" / "love.py"), "--ar", "1", "--n", str(N_TINY), "--seed", str(SEED),
            "--cache", str(CACHE), "--cycles", "1.0", "--checkpoint-every", "0.125", "--out", str(out_b),
-           "--no-figures", "--quiet"]
+           "--no-figures", "--quiet", "--e-basis", "specimen"]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     ck = out_b / cfg["label"] / "checkpoint.npz"
     t0 = time.time()
@@ -366,6 +366,24 @@ def test_checkpoint_of_other_config_is_refused(tiny_specimen, tmp_path):
     assert not (tmp_path / cfg["label"] / "checkpoint.npz").exists()
 
 
+def test_thesis_box_e_round_trips_through_the_measured_wall_layer():
+    """A 25 d box whose interior has the converted e and whose 2 d wall layer is short of solid by the
+    measured deficit has, as a whole, the requested e (within the 3-decimal rounding)."""
+    W = c1.WALL_LAYER
+    w = 1.0 - (1.0 - 2.0 * W["cut_d"] / W["box_d"]) ** 3
+    for e in (0.70, 0.75, 0.79, 0.85):
+        ei = c1.periodic_e_for_thesis_box(e)
+        assert ei < e
+        f_in = 1.0 / (1.0 + ei)
+        f_box = (1.0 - w) * f_in + w * (f_in - W["solid_fraction_deficit"])
+        assert 1.0 / f_box - 1.0 == pytest.approx(e, abs=2e-3)
+    cfg = c1.run_config("SHV", 0.79, e_basis="thesis_box")
+    assert cfg["e_target"] == c1.periodic_e_for_thesis_box(0.79) and cfg["label"] == "SHV_e0.79_thesisbox"
+    assert c1.run_config("SHV", 0.79, boundary="box", e_basis="thesis_box")["e_basis"] == "specimen"
+    with pytest.raises(ValueError, match="e_basis"):
+        c1.run_config("SHV", 0.79, e_basis="interior")
+
+
 def test_rnde_filled_from_shv_sibling(tmp_path):
     for lab, path, nde in (("SHV_e0.79", "SHV", 2.0), ("Love_AR1_e0.79", "Love_AR1", 1.5),
                            ("Love_AR1_e0.75", "Love_AR1", 1.0)):
@@ -391,6 +409,9 @@ def test_yade_batch_row(tiny_specimen, tmp_path):
                         "studies/rayleigh.py"], cwd=str(ROOT), capture_output=True, text=True, timeout=120)
     log = (tmp_path / "job_SHV.log").read_text() if (tmp_path / "job_SHV.log").exists() else ""
     assert r.returncode == 0 and "exit status 0" in r.stdout, r.stdout + r.stderr + log
-    s = json.loads((tmp_path / "out" / "SHV_e0.79" / "summary.json").read_text())
+    # the table row gives no e_basis: the CLI's default reads e = 0.79 as the thesis's whole-box e
+    s = json.loads((tmp_path / "out" / "SHV_e0.79_thesisbox" / "summary.json").read_text())
     assert s["path"] == "SHV" and s["n_particles"] == N_TINY and s["cycles_run"] >= 0.1
+    assert s["e_basis"] == "thesis_box" and s["e"] == 0.79
+    assert s["e_target"] == c1.periodic_e_for_thesis_box(0.79) and abs(s["e_specimen"] - s["e_target"]) <= 0.005
     assert "bridge failed" not in log and "yade_bridge.to_yade not available" not in log

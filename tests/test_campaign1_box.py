@@ -57,7 +57,9 @@ def test_box_runs_paths_with_both_stresses_and_an_exact_volume(box_runs):
         st = state_io.load(outdir / "final_state.npz")[0]
         assert len(st["wall_spec"]) == 6 and set(st["wall_spec"][:, 0]) == {1.0}  # six cell faces
         spec = json.load(open(outdir / "summary.json"))
-        assert spec["boundary"] == "box" and spec["box"]["max_abs_box_volume_rel"] < 1e-12
+        assert spec["boundary"] == "six_walls" and spec["box"]["max_abs_box_volume_rel"] < 1e-12
+        # the inner cube's e by particle centres, as the summary gives it, from the final state's box
+        assert spec["e_interior"] > 0 and 0 < spec["n_interior"] < N and spec["e_global"] == spec["e_specimen"]
         F = deformation_formula(cfg["amplitudes"], cfg["frequency_hz"], cfg["ramp_cycles"], float(st["time_s"]))
         H_start = np.asarray(box.box_specimen(N, SEED, SpecimenCache.at(CACHE))[2]["cell_H_m"])
         assert np.abs(np.asarray(st["cell_H_m"]) - F @ H_start).max() < 1e-12 * np.abs(H_start).max()

@@ -95,7 +95,7 @@ def test_table_on_slurm_with_a_requeued_task_resumes_bitwise(local_slurm, monkey
     st = {r["description"]: r for r in slurm.status(table, logs)}
     assert st["SHH_tiny"]["state"] == "done" and st["SHH_tiny"]["restarts"] == 1
     assert st["SHV_tiny"]["state"] == "done" and st["SHV_tiny"]["restarts"] == 0
-    run, ref = d / "out" / "SHH_e0.79", d / "ref" / "SHH_e0.79"
+    run, ref = d / "out" / "SHH_e0.79_thesisbox", d / "ref" / "SHH_e0.79_thesisbox"   # the default e basis
     assert _data_rows(run / "timeseries.csv") == _data_rows(ref / "timeseries.csv")
     a, b = np.load(run / "final_state.npz"), np.load(ref / "final_state.npz")
     assert all(np.array_equal(a[k], b[k]) for k in a.files if k != "__meta__")

@@ -25,8 +25,9 @@ Units SI; every stress and normal strain in the outputs is compression-positive.
 Shear strains follow docs/CONVENTIONS.md (gamma_xy = F[1,0], u_y along x, etc.).
 """
 from studies.campaign1.cli import build_parser, configs_from_args, main, resolve_paths, run_script
-from studies.campaign1.config import (CAMPAIGN, E_TOLERANCE, FAMILIES, PARTICLES, QUICK, REFERENCE,
-                                      SPECIMEN_SEED, config_identity, path_label, run_config)
+from studies.campaign1.config import (CAMPAIGN, E_BASES, E_TOLERANCE, FAMILIES, PARTICLES, QUICK, REFERENCE,
+                                      SPECIMEN_SEED, WALL_LAYER, config_identity, path_label,
+                                      periodic_e_for_thesis_box, run_config)
 from studies.campaign1.measures import COL, COLUMN_NAMES, COLUMNS, PTTracker, measure_row, rose_data
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import (GAMMA_SH, I_LIMIT, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES,
@@ -40,7 +41,8 @@ from studies.campaign1.specimens import (check_target_specimen, make_simulation,
 
 __all__ = [
     "build_parser", "CAMPAIGN", "canonical_path", "check_options", "check_target_specimen", "COL",
-    "COLUMN_NAMES", "COLUMNS", "config_identity", "configs_from_args", "deformation_formula", "E_TOLERANCE",
+    "COLUMN_NAMES", "COLUMNS", "config_identity", "configs_from_args", "deformation_formula", "E_BASES", "E_TOLERANCE",
+    "periodic_e_for_thesis_box", "WALL_LAYER",
     "FAMILIES", "GAMMA_SH", "I_LIMIT", "inertial_for", "LIQUEFACTION_P_PA", "main", "make_simulation",
     "make_strain_path", "max_frequency_hz", "measure_row", "PARTICLES", "path_amplitudes",
     "PATH_KEYS", "path_family", "path_label", "path_phases", "PathStudy", "PTTracker", "QUICK", "quick_frequency",

@@ -13,7 +13,7 @@ import numpy as np
 
 from studies import REPO_ROOT as ROOT
 from studies.campaign1.config import CAMPAIGN as C
-from studies.campaign1.config import BOUNDARIES, FAMILIES, PREPARATIONS, SPECIMEN_SEED, run_config
+from studies.campaign1.config import BOUNDARIES, E_BASES, FAMILIES, PREPARATIONS, SPECIMEN_SEED, run_config
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
@@ -38,10 +38,10 @@ def build_parser(family=None):
     if family in (None, "love"):
         ap.add_argument("--ar", nargs="+", type=float, metavar="AR", help="Love paths by AR (default 0.25 1 4)")
     ap.add_argument("--e", nargs="+", type=float, default=[0.79], metavar="E",
-                    help="void ratios (default 0.79): each selects the campaign-1 specimen at that e (within "
-                         "0.005; results/specimens/quick/c1_e<e>_n<N>_s<seed>.npz or thesis/c1_e<e>_n<N>.npz, "
-                         "made on first use by studies.specimen); with --specimen only labels (a warning if the "
-                         "file's e differs by > 0.005)")
+                    help="void ratios (default 0.79; as the thesis gives them, see --e-basis): each selects the "
+                         "campaign-1 specimen at its e (within 0.005; results/specimens/quick/c1_e<e>_n<N>_s<seed>.npz "
+                         "or thesis/c1_e<e>_n<N>.npz, made on first use by studies.specimen); with --specimen or "
+                         "--boundary box only labels (a warning if the file's e differs by > 0.005)")
     ap.add_argument("--frequency", type=float, default=None, help="Hz (default: 5 in reference mode; in quick "
                     "mode the largest multiple of 10 Hz with I < 1e-3 at 100 kPa for every path)")
     ap.add_argument("--cycles", type=float, default=None, help="max number of cycles (default 50 quick, 200 "
@@ -58,6 +58,12 @@ def build_parser(family=None):
                     help="periodic: the periodic cell (default); box: the thesis's box of six frictionless walls "
                          "that deform with the path, on a box specimen of its own (--e is then a label), with "
                          "the wall-force and inner-cube stresses in the output (OUT/<path>_e<e>_box/)")
+    ap.add_argument("--e-basis", choices=E_BASES, default="thesis_box",
+                    help="what --e means for a periodic specimen: thesis_box (default) = the thesis's e, a whole-box "
+                         "value of its 25 d box of six walls, loose wall layers included; the specimen is made at "
+                         "that box's interior e (0.720 for e = 0.79, 0.683 for 0.75: the wall layer measured on this "
+                         "project's box specimen, results/campaign1_fidelity/README.md); outputs OUT/<path>_e<e>_"
+                         "thesisbox/. specimen = the periodic specimen's own e (OUT/<path>_e<e>/)")
     ap.add_argument("--preparation", choices=PREPARATIONS, default="k0_search",
                     help="the periodic specimen's preparation: k0_search (default: K0 compaction at I = 1e-3 with "
                          "local damping 0.2, compaction friction searched for e) or slow (the same search with "
@@ -113,7 +119,7 @@ def configs_from_args(args, family=None):
                 liquefaction_p_Pa=args.liquefaction_kPa * 1e3, outputs_per_cycle=args.outputs_per_cycle,
                 output_interval_s=args.output_interval, checkpoint_every=args.checkpoint_every,
                 max_time_s=args.max_time, max_wall_s=args.max_wall, cache_dir=args.cache, specimen=args.specimen,
-                boundary=args.boundary, preparation=args.preparation))
+                boundary=args.boundary, preparation=args.preparation, e_basis=args.e_basis))
     return cfgs
 
 
@@ -123,7 +129,7 @@ configs_of = configs_from_args    # the name every study CLI gives it (studies.s
 # the columns a yade-batch table may give, with their defaults (0 or '' keeps the mode's default)
 TABLE_DEFAULTS = dict(path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0, out="", seed=SPECIMEN_SEED, threads=1,
                       n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="periodic",
-                      preparation="k0_search")
+                      preparation="k0_search", e_basis="")
 
 
 def _yade_table_argv():
@@ -142,7 +148,7 @@ def table_argv(table):
                                  ("frequency", "--frequency", float), ("out", "--out", str), ("n", "--n", int),
                                  ("max_wall", "--max-wall", float), ("cache", "--cache", str),
                                  ("specimen", "--specimen", str), ("boundary", "--boundary", str),
-                                 ("preparation", "--preparation", str)):
+                                 ("preparation", "--preparation", str), ("e_basis", "--e-basis", str)):
         value = getattr(table, column)
         if value:
             argv += [option, repr(float(value)) if kind is float else str(kind(value))]

@@ -37,23 +37,44 @@ BOUNDARIES = ("periodic", "box")  # the periodic cell (an RVE), or the thesis's 
 
 PREPARATIONS = ("k0_search", "slow")   # studies.specimen.PREPARATIONS: the default, and I <= 1e-4 undamped
 
+# What a requested e means for a periodic specimen (--e-basis). 'thesis_box': e as the thesis gives
+# it, for its whole box of six walls, 25 d wide, loose wall layers included; the periodic specimen
+# is made at that box's interior e. 'specimen': the periodic specimen's own e.
+E_BASES = ("thesis_box", "specimen")
+# The wall layer measured on this project's box specimen (studies/campaign1_fidelity.py, section
+# wall_layers; results/campaign1_fidelity/matrix.json): within 2 d of a wall, where the layering
+# against the flat walls has died out, the solid fraction is 0.0558 below the interior's. Carried to
+# the thesis's 10 mm box of 0.4 mm spheres (25 d), whose layer is 40.7 % of its volume.
+WALL_LAYER = dict(cut_d=2.0, solid_fraction_deficit=0.0558, box_d=25.0,
+                  source="studies/campaign1_fidelity.py wall_layers, cut 2 d, box specimen c1box_n2000_s0")
 
-def path_label(key, e_label, boundary="periodic", preparation="k0_search"):
+
+def periodic_e_for_thesis_box(e):
+    """The interior e (3 decimals) of the thesis's 25 d box at whole-box e, the layer's solid-
+    fraction deficit as measured here (WALL_LAYER): 0.720 at e = 0.79, 0.683 at e = 0.75."""
+    w = 1.0 - (1.0 - 2.0 * WALL_LAYER["cut_d"] / WALL_LAYER["box_d"]) ** 3
+    return round(1.0 / (1.0 / (1.0 + float(e)) + w * WALL_LAYER["solid_fraction_deficit"]) - 1.0, 3)
+
+
+def path_label(key, e_label, boundary="periodic", preparation="k0_search", e_basis="specimen"):
     return (f"{key}_e{float(e_label):g}" + ("" if boundary == "periodic" else f"_{boundary}")
-            + ("" if preparation == "k0_search" else f"_{preparation}"))
+            + ("" if preparation == "k0_search" else f"_{preparation}")
+            + ("_thesisbox" if e_basis == "thesis_box" else ""))
 
 
 def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=None, seed=SPECIMEN_SEED,
                threads=1, gamma_sh=GAMMA_SH, ramp_cycles=RAMP_CYCLES, liquefaction_p_Pa=LIQUEFACTION_P_PA,
                outputs_per_cycle=None, output_interval_s=None, checkpoint_every=None,
                max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None, boundary="periodic",
-               preparation="k0_search"):
+               preparation="k0_search", e_basis="specimen"):
     """Validated configuration of one path run; raises ValueError (with the numbers) for an
     unknown path, a negative amplitude or a frequency over the inertial limit."""
     key = canonical_path(key)
     amp = path_amplitudes(key, gamma_sh)
     if boundary not in BOUNDARIES:
         raise ValueError(f"boundary = {boundary!r}: allowed {', '.join(BOUNDARIES)}")
+    if e_basis not in E_BASES:
+        raise ValueError(f"e_basis = {e_basis!r}: allowed {', '.join(E_BASES)}")
     if preparation not in PREPARATIONS:
         raise ValueError(f"preparation = {preparation!r}: allowed {', '.join(PREPARATIONS)}")
     if preparation != "k0_search" and (boundary != "periodic" or specimen is not None):
@@ -66,6 +87,9 @@ def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=Non
     e_label = float(e_label)
     if not (0.0 < e_label < 5.0):
         raise ValueError(f"e (void ratio label) must be in (0, 5), got {e_label!r}")
+    if boundary != "periodic" or specimen is not None:
+        e_basis = "specimen"               # the box's and a file's e are what they are: e is a label there
+    e_target = periodic_e_for_thesis_box(e_label) if e_basis == "thesis_box" else e_label
     scaling = None
     if frequency_hz is None:
         if mode == "quick":
@@ -114,7 +138,8 @@ def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=Non
                 n_particles=n, seed=int(seed), threads=int(threads),
                 cache_dir=str(cache_dir or DEFAULT_CACHE),
                 specimen=None if specimen is None else str(specimen), boundary=boundary, preparation=preparation,
-                label=path_label(key, e_label, boundary, preparation))
+                e_basis=e_basis, e_target=e_target,
+                label=path_label(key, e_label, boundary, preparation, e_basis))
 
 
 _IDENTITY_KEYS = ("path", "amplitudes", "phases_rad", "frequency_hz", "ramp_cycles", "liquefaction_p_Pa",
@@ -125,6 +150,8 @@ def config_identity(cfg, specimen_sha):
     d = {k: cfg[k] for k in _IDENTITY_KEYS}
     if cfg.get("boundary", "periodic") != "periodic":  # periodic runs keep the identity they had
         d["boundary"] = cfg["boundary"]
+    if cfg.get("e_basis", "specimen") != "specimen":
+        d["e_basis"], d["e_target"] = cfg["e_basis"], cfg["e_target"]
     d["specimen_sha256"] = specimen_sha
     return hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()
 

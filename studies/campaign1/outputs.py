@@ -31,6 +31,10 @@ def summary(cfg, rows, pt, stop, p0_Pa, e_spec, warn_e, sim, wall, spec_path, sp
     return {
         "path": cfg["path"], "family": cfg["family"], "label": cfg["label"], "mode": cfg["mode"],
         "e": cfg["e_label"], "e_specimen": e_spec, "e_warning": warn_e,
+        "e_basis": cfg.get("e_basis", "specimen"), "e_target": cfg.get("e_target", cfg["e_label"]),
+        "e_basis_definition": ("thesis_box: e is the thesis's whole-box e of its 25 d box of six walls; the periodic "
+                               "specimen is made at that box's interior e (e_target; studies.campaign1.config."
+                               "WALL_LAYER). specimen: e is the specimen's own e (or a label for the box and --specimen)"),
         "liquefied": liq, "stop_reason": stop,
         "cycles_to_liquefaction": last[COL["cycle"]] if liq else None,
         "time_to_liquefaction_s": last[COL["t_s"]] if liq else None,
@@ -113,10 +117,12 @@ def update_rnde(out_root, quiet=False):
             sums[p] = json.loads(p.read_text())
         except (OSError, ValueError):
             continue
-    shv = {s["e"]: s for s in sums.values() if s.get("path") == "SHV" and s.get("liquefied")}
+    def key(s):
+        return (s.get("e"), s.get("e_basis", "specimen"), s.get("boundary", "periodic"))
+    shv = {key(s): s for s in sums.values() if s.get("path") == "SHV" and s.get("liquefied")}
     n = 0
     for p, s in sums.items():
-        ref = shv.get(s.get("e"))
+        ref = shv.get(key(s))
         val = None
         if ref is not None and s.get("liquefied") and ref.get("nde_at_liquefaction"):
             val = s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
@@ -138,7 +144,7 @@ def write_readme(outdir, cfg, summary):
             f"I = {sc['I_at_100kPa']:.3e} at p' = 100 kPa.\n")
     text = f"""# Campaign 1 run: {cfg['label']}
 
-Path **{cfg['path']}** at e = {cfg['e_label']:g} (specimen e = {summary['e_specimen']:.4f}, selected by
+Path **{cfg['path']}** at e = {cfg['e_label']:g} ({'the thesis whole-box e; periodic specimen made at its interior e = ' + format(cfg['e_target'], 'g') if cfg.get('e_basis') == 'thesis_box' else 'the specimen e'}; specimen e = {summary['e_specimen']:.4f}, selected by
 {summary['specimen_selected_by']}: `{summary['specimen_file']}`),
 {cfg['mode']} mode, f = {cfg['frequency_hz']:g} Hz, amplitudes (fractions) {json.dumps(cfg['amplitudes'])},
 phases {json.dumps(cfg['phases_rad'])} rad, ramp over {cfg['ramp_cycles']:g} cycles, stop at

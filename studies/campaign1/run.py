@@ -149,7 +149,7 @@ def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=Non
     spec_sha = specimen_io.read_meta(str(spec_path))["checksum"]["hexdigest"]
     e_spec = specimen_void_ratio(spec)
     warn_e = None
-    if abs(e_spec - cfg["e_label"]) > E_TOLERANCE:   # only possible with --specimen FILE
+    if abs(e_spec - cfg.get("e_target", cfg["e_label"])) > E_TOLERANCE:   # only possible with --specimen FILE
         warn_e = (f"the specimen's void ratio e = {e_spec:.4f} ({spec_path.name}) differs from the requested "
                   f"e = {cfg['e_label']:g} by {abs(e_spec - cfg['e_label']):.4f} (> {E_TOLERANCE:g}): e = "
                   f"{cfg['e_label']:g} is only a label of this run")

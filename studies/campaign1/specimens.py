@@ -142,7 +142,7 @@ def run_specimen(cfg, quiet=False):
         p, spec, state = box_specimen(cfg["n_particles"], cfg["seed"], SpecimenCache.at(cfg["cache_dir"]),
                                       cfg["threads"], quiet)
         return spec, state, p
-    p, spec, state = target_specimen(cfg["e_label"], cfg["mode"], cfg["n_particles"], cfg["seed"],
+    p, spec, state = target_specimen(cfg.get("e_target", cfg["e_label"]), cfg["mode"], cfg["n_particles"], cfg["seed"],
                                      SpecimenCache.at(cfg["cache_dir"]), cfg["threads"], quiet,
                                      cfg.get("preparation", "k0_search"))
     return spec, state, p
