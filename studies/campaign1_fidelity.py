@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from studies import summarize_campaign1 as SC
+from studies.campaign1.config import WALL_LAYER, interior_e_of_box, layer_share
 from studies.campaign1.measures import collapse_index
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,7 +211,7 @@ def thesis_rows(cells, key):
 
 
 BOX_SPECIMEN = "results/specimens/box/c1box_n2000_s0.npz"
-THESIS_BOX_D = 25.0            # the thesis's box: 10 mm of 0.4 mm spheres
+THESIS_BOX_D = WALL_LAYER["box_d"]   # the thesis's box: 10 mm of 0.4 mm spheres
 LAYER_CUTS_D = (1.0, 2.0, 3.0)
 
 
@@ -234,8 +235,8 @@ def wall_layers(out):
         eg_25, _ = box.global_void_ratio_of_a_box(prof, THESIS_BOX_D, cut)
         dw, sol = prof["distance_d"], prof["solid"]
         deficit = float(sol[dw >= cut].mean() - sol[dw < cut].mean())
-        w25 = 1.0 - (1.0 - 2.0 * cut / THESIS_BOX_D) ** 3
-        implied = {str(eg): 1.0 / (1.0 / (1.0 + eg) + w25 * deficit) - 1.0 for eg in (0.79, 0.75)}
+        w25 = layer_share(cut, THESIS_BOX_D)
+        implied = {str(eg): interior_e_of_box(eg, deficit, cut, THESIS_BOX_D) for eg in (0.79, 0.75)}
         res["cuts"][str(cut)] = dict(e_interior=ei, e_global_this_box=eg_box, e_global_25d=eg_25,
                                      solid_fraction_deficit=deficit, layer_share_25d=w25,
                                      thesis_interior_e_for_global=implied)

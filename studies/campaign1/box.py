@@ -23,6 +23,8 @@ import numpy as np
 from studies import prepare
 from studies import specimen as S
 from studies.campaign1.config import CAMPAIGN as C
+from studies.campaign1.config import layer_share
+from studies.campaign1.measures import INNER_CUBE
 from studies.campaign1.specimens import log
 from studies.specimen import cached
 from studies.runner import Column
@@ -31,7 +33,6 @@ BOX_PROCEDURE = "studies.campaign1.box (studies.prepare.make_specimen in a box o
 BOX_PROCEDURE_VERSION = 1
 PREP = dict(mu_compaction=0.1, target_Pa=C.target_Pa, k0_on_mean_stress=True, local_damping=0.2,
             box_wall_young_Pa=C.wall_young_Pa)
-INNER_CUBE = ((0.25, 0.25, 0.25), (0.75, 0.75, 0.75))  # fractional box coordinates: the central half
 
 _COMPONENTS = (("xx", 0, 0), ("yy", 1, 1), ("zz", 2, 2), ("xy", 0, 1), ("yz", 1, 2), ("zx", 2, 0))
 COLUMNS = ([Column(f"s{c}_wall_kPa", "kPa", f"wall-force stress sigma_{c}: -(1/V) sum over wall contacts of "
@@ -122,6 +123,6 @@ def global_void_ratio_of_a_box(profile, side_d, cut_d):
     profile's solid fraction beyond cut_d: the measured wall layer carried to another box size."""
     dw, solid = profile["distance_d"], profile["solid"]
     f_in, f_layer = float(solid[dw >= cut_d].mean()), float(solid[dw < cut_d].mean())
-    w = 1.0 - (1.0 - 2.0 * cut_d / side_d) ** 3
+    w = layer_share(cut_d, side_d)
     f = w * f_layer + (1.0 - w) * f_in
     return 1.0 / f - 1.0, 1.0 / f_in - 1.0

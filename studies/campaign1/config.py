@@ -49,11 +49,22 @@ WALL_LAYER = dict(cut_d=2.0, solid_fraction_deficit=0.0558, box_d=25.0,
                   source="studies/campaign1_fidelity.py wall_layers, cut 2 d, box specimen c1box_n2000_s0")
 
 
+def layer_share(cut_d, side_d):
+    """The share of a cubic box side_d wide that lies within cut_d of one of its six walls."""
+    return 1.0 - (1.0 - 2.0 * cut_d / side_d) ** 3
+
+
+def interior_e_of_box(e_whole, deficit, cut_d, side_d):
+    """The interior e of a cubic box of whole-box e whose layer within cut_d of the walls is short
+    of the interior's solid fraction by deficit."""
+    return 1.0 / (1.0 / (1.0 + float(e_whole)) + layer_share(cut_d, side_d) * deficit) - 1.0
+
+
 def periodic_e_for_thesis_box(e):
     """The interior e (3 decimals) of the thesis's 25 d box at whole-box e, the layer's solid-
     fraction deficit as measured here (WALL_LAYER): 0.720 at e = 0.79, 0.683 at e = 0.75."""
-    w = 1.0 - (1.0 - 2.0 * WALL_LAYER["cut_d"] / WALL_LAYER["box_d"]) ** 3
-    return round(1.0 / (1.0 / (1.0 + float(e)) + w * WALL_LAYER["solid_fraction_deficit"]) - 1.0, 3)
+    W = WALL_LAYER
+    return round(interior_e_of_box(e, W["solid_fraction_deficit"], W["cut_d"], W["box_d"]), 3)
 
 
 def path_label(key, e_label, boundary="periodic", preparation="k0_search", e_basis="specimen"):

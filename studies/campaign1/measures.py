@@ -104,11 +104,14 @@ def collapse_index(p_kPa):
     return int(np.argmin(np.diff(np.log10(pp)))) if len(pp) >= 2 else None
 
 
+INNER_CUBE = ((0.25, 0.25, 0.25), (0.75, 0.75, 0.75))  # fractional cell coordinates: the central half
+
+
 def interior_void_ratio(sim, cube=None):
     """(e, particles) of the inner cube (fractional cell coordinates, default the central half
     along each edge), by particle centres: the cube's volume over the solid volume of the
     particles whose centres lie in it, minus one. For walls, the value away from their layers."""
-    lo, hi = cube or ((0.25, 0.25, 0.25), (0.75, 0.75, 0.75))
+    lo, hi = cube or INNER_CUBE
     H = np.asarray(sim.cell_H_m)
     x = np.asarray(sim.positions_m)
     s = np.linalg.solve(H, x.T).T
