@@ -106,7 +106,8 @@ def _row(s, rnde):
                 pt=pt is not None, pt_cycle=None if pt is None else pt["cycle"], I_pt=None if pt is None else pt["I"],
                 nde=s.get("nde_at_liquefaction"), rnde=rnde,
                 Z_collapse=s.get("Z_at_collapse", at("Z")), Zm_collapse=s.get("Z_no_rattlers_at_collapse", at("Zm")),
-                rattler_initial=rattler0, K0=s.get("K0_initial"), wall_s=s.get("wall_time_total_s", s.get("wall_time_s")),
+                rattler_initial=rattler0, K0=s.get("K0_initial"),
+                wall_s=max(s.get("wall_time_total_s") or 0.0, s.get("wall_time_s") or 0.0),   # resumed: all parts
                 _series=ser, _summary=s)
 
 
