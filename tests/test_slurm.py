@@ -139,13 +139,17 @@ def test_bad_submissions_are_refused_with_the_reason(tmp_path, monkeypatch):
     assert "#SBATCH --array=0-0" in rec["sbatch_script"] and "YADE_BATCH=" in rec["sbatch_script"]
 
 
-def test_requests_are_estimated_from_a_measured_run(tmp_path):
+def test_requests_are_estimated_from_a_measured_run(tmp_path, monkeypatch):
     """No --time or --mem: the request of a campaign-1 row comes from the throughput an earlier run
     in the row's out folder measured (studies.slurm_estimate). The estimated steps are the run's
     own (dt from Eq. 3.23 re-derived, within 1e-9), and the time asked for covers the measured run
     of the same row with the margin: measured <= request <= 2 x measured + 15 min + rounding.
-    Needs no Slurm (a dry run)."""
+    Needs no Slurm (a dry run). The estimator also searches the repository's results/campaign1,
+    which holds whatever this machine has run; it is pointed at an empty repository here, so that
+    the row's own run is the only measurement."""
+    from studies import slurm_estimate
     from studies.campaign1.config import run_config
+    monkeypatch.setattr(slurm_estimate, "ROOT", tmp_path / "empty_repo")
     from studies.campaign1.run import run_path
     out, cache = tmp_path / "out", tmp_path / "cache"
     s = run_path(run_config("SHH", 0.79, n=400, cycles=0.5, cache_dir=str(cache)), out, figures=False, quiet=True)
