@@ -34,6 +34,7 @@ import numpy as np
 from studies import summarize_campaign1 as SC
 from studies.campaign1.config import WALL_LAYER, interior_e_of_box, layer_share
 from studies.campaign1.measures import collapse_index
+from studies.campaign1.outputs import boundary_of, rnde_group
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,11 +62,6 @@ CELLS = [
 ]
 
 
-def _boundary(s):
-    b = s.get("boundary", "periodic")
-    return "six_walls" if b in ("box", "six_walls") else b
-
-
 def _runs(variant):
     out = []
     for p in sorted((ROOT / variant["root"]).glob("*/summary.json")):
@@ -75,7 +71,7 @@ def _runs(variant):
             continue
         if "e" in variant and abs(float(s["e"]) - variant["e"]) > 1e-9:
             continue
-        if _boundary(s) != variant.get("boundary", "periodic"):
+        if boundary_of(s) != variant.get("boundary", "periodic"):
             continue
         if s.get("e_basis", "specimen") != variant.get("e_basis", "specimen"):
             continue
@@ -98,7 +94,7 @@ def _row(s, rnde):
     prep = s.get("preparation") or {}
     pp = (prep.get("parameters") or {}).get("procedure_parameters") or {}
     return dict(label=s["label"], path=s["path"], n=s["n_particles"], f_hz=s["frequency_hz"],
-                e_specimen=s.get("e_specimen"), e_interior=s.get("e_interior"), boundary=_boundary(s),
+                e_specimen=s.get("e_specimen"), e_interior=s.get("e_interior"), boundary=boundary_of(s),
                 preparation=(prep.get("name") or "studies.specimen.k0_compaction_friction_search") +
                 (f" (I = {pp['compaction_inertial_number']:g}, damping {pp['local_damping']:g})" if pp else ""),
                 stop=s.get("stop_reason"), liquefied=liq,
@@ -112,10 +108,10 @@ def _row(s, rnde):
 
 
 def _rnde(runs):
-    shv = {float(s["e"]): s for s in runs if s["path"] == "SHV" and s.get("liquefied")}
+    shv = {rnde_group(s): s for s in runs if s["path"] == "SHV" and s.get("liquefied")}
     out = {}
     for s in runs:
-        ref = shv.get(float(s["e"]))
+        ref = shv.get(rnde_group(s))
         out[s["label"]] = (s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
                            if ref is not None and s.get("liquefied") else None)
     return out
@@ -234,8 +230,8 @@ def wall_layers(out):
     for cut in LAYER_CUTS_D:
         eg_box, ei = box.global_void_ratio_of_a_box(prof, float(np.mean(prof["box_d"])), cut)
         eg_25, _ = box.global_void_ratio_of_a_box(prof, THESIS_BOX_D, cut)
-        dw, sol = prof["distance_d"], prof["solid"]
-        deficit = float(sol[dw >= cut].mean() - sol[dw < cut].mean())
+        f_in, f_layer = box.layer_split(prof, cut)
+        deficit = f_in - f_layer
         w25 = layer_share(cut, THESIS_BOX_D)
         implied = {str(eg): interior_e_of_box(eg, deficit, cut, THESIS_BOX_D) for eg in (0.79, 0.75)}
         res["cuts"][str(cut)] = dict(e_interior=ei, e_global_this_box=eg_box, e_global_25d=eg_25,

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from studies.campaign1.measures import collapse_index
+from studies.campaign1.outputs import rnde_group
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -56,16 +57,13 @@ def gather(roots):
             s["_dir"] = str(p.parent)
             runs.append(s)
     # one run per (path, group): the latest file wins if several roots hold the same label
-    def group(s):   # runs compared with one another: the same e, meaning of e and boundary
-        b = s.get("boundary", "periodic")
-        return (float(s["e"]), s.get("e_basis", "specimen"), "six_walls" if b == "box" else b)
     best = {}
     for s in runs:
-        best[(s["path"],) + group(s)] = s
+        best[(s["path"],) + rnde_group(s)] = s
     out = list(best.values())
-    shv = {group(s): s for s in out if s["path"] == "SHV" and s.get("liquefied")}
+    shv = {rnde_group(s): s for s in out if s["path"] == "SHV" and s.get("liquefied")}
     for s in out:
-        ref = shv.get(group(s))
+        ref = shv.get(rnde_group(s))
         s["rnde"] = (s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
                      if ref is not None and s.get("liquefied") and ref.get("nde_at_liquefaction") else None)
         s["_family"] = _family(s["path"])

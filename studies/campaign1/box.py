@@ -117,12 +117,17 @@ def wall_layer_profile(positions_m, radii_m, box_m, n_points=2_000_000, seed=0, 
                 distance_d=dw, solid=solid, box_d=L / d)
 
 
+def layer_split(profile, cut_d):
+    """(interior, layer) mean solid fractions of a profile, split at cut_d from the walls."""
+    dw, solid = profile["distance_d"], profile["solid"]
+    return float(solid[dw >= cut_d].mean()), float(solid[dw < cut_d].mean())
+
+
 def global_void_ratio_of_a_box(profile, side_d, cut_d):
     """(e_global, e_interior) of a cubic box side_d diameters wide whose layer within cut_d of
     the walls has this profile's mean solid fraction there, and whose interior has the
     profile's solid fraction beyond cut_d: the measured wall layer carried to another box size."""
-    dw, solid = profile["distance_d"], profile["solid"]
-    f_in, f_layer = float(solid[dw >= cut_d].mean()), float(solid[dw < cut_d].mean())
+    f_in, f_layer = layer_split(profile, cut_d)
     w = layer_share(cut_d, side_d)
     f = w * f_layer + (1.0 - w) * f_in
     return 1.0 / f - 1.0, 1.0 / f_in - 1.0

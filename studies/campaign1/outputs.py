@@ -107,6 +107,17 @@ def write_rose(outdir, roses):
     atomic_savez(Path(outdir) / "rose.npz", arrays)
 
 
+def boundary_of(s):
+    """A summary's boundary, 'periodic' or 'six_walls' (summaries before the rename say 'box')."""
+    b = s.get("boundary", "periodic")
+    return "six_walls" if b == "box" else b
+
+
+def rnde_group(s):
+    """The runs whose NDE one SHV run normalises: the same e, meaning of e and boundary."""
+    return float(s["e"]), s.get("e_basis", "specimen"), boundary_of(s)
+
+
 def update_rnde(out_root, quiet=False):
     """Fills 'rnde' = NDE / NDE(SHV, same e) in every summary.json under out_root whose SHV
     sibling liquefied; returns the number of summaries updated."""
@@ -117,12 +128,10 @@ def update_rnde(out_root, quiet=False):
             sums[p] = json.loads(p.read_text())
         except (OSError, ValueError):
             continue
-    def key(s):
-        return (s.get("e"), s.get("e_basis", "specimen"), s.get("boundary", "periodic"))
-    shv = {key(s): s for s in sums.values() if s.get("path") == "SHV" and s.get("liquefied")}
+    shv = {rnde_group(s): s for s in sums.values() if s.get("path") == "SHV" and s.get("liquefied")}
     n = 0
     for p, s in sums.items():
-        ref = shv.get(key(s))
+        ref = shv.get(rnde_group(s))
         val = None
         if ref is not None and s.get("liquefied") and ref.get("nde_at_liquefaction"):
             val = s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]

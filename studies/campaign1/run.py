@@ -39,7 +39,6 @@ class PathStudy(runner.Study):
         self.pt = PTTracker(self.outputs_per_cycle)
         self.roses = {}
         self.outdir = None            # set by run_path: where the network snapshots go
-        self.e_global = e_spec
         self.e_interior = self.n_interior = None
         self.preparation = None
 
@@ -116,7 +115,7 @@ class PathStudy(runner.Study):
                             time.perf_counter() - self.t_wall0)
         s["boundary"] = "six_walls" if self.box else "periodic"
         s["preparation"] = self.preparation
-        s["e_global"], s["e_interior"], s["n_interior"] = self.e_global, self.e_interior, self.n_interior
+        s["e_global"], s["e_interior"], s["n_interior"] = self.e_spec, self.e_interior, self.n_interior
         s["e_interior_definition"] = ("the central half of the cell along each edge (fractional coordinates "
                                       "0.25-0.75), by particle centres, before loading")
         if self.box:
