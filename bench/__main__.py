@@ -113,7 +113,8 @@ def machine():
                 break
     except OSError:
         pass
-    return dict(cpu=model, cores=os.cpu_count(), python=platform.python_version(), platform=platform.platform())
+    return dict(cpu=model, cores=os.cpu_count(), python=platform.python_version(), platform=platform.platform(),
+                compiler=getattr(ee._core, "compiler", "unknown"))
 
 
 def median(runs):

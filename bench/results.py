@@ -21,7 +21,8 @@ def write_results(o, a, path):
         "# Benchmark results", "",
         f"Command: `{cmd}` (from the repository root, after `bash scripts/setup.sh`). Every figure below "
         "comes from that one run; ratios are within the run. All figures: bench/out/bench.json.", "",
-        f"Machine: {o['machine']['cpu']}, {o['machine']['cores']} cores; {o['machine']['platform']}. "
+        f"Machine: {o['machine']['cpu']}, {o['machine']['cores']} cores; {o['machine']['platform']}; "
+        f"engine_ext built by {o['machine'].get('compiler', 'unknown')}. "
         "A shared virtual machine: the same run can differ by 20 % from one minute to the next, so "
         "1- and 2-thread runs alternate and medians are reported.", "",
         f"Specimen: {o['n_particles']} equal spheres, d = 1.8 mm, E = 1e9 Pa, mu = 0.5, mu_r = 0.3, K0-consolidated "

@@ -190,6 +190,13 @@ py::dict wall_contact_arrays(const Simulation& s) {
 
 PYBIND11_MODULE(_core, m) {
   m.doc() = "engine_ext C++ core: thesis contact law on periodic cells (see engine_ext/README)";
+#if defined(__clang__)
+  m.attr("compiler") = "clang++ " __clang_version__;  // the bench records which build it timed
+#elif defined(__GNUC__)
+  m.attr("compiler") = "g++ " __VERSION__;
+#else
+  m.attr("compiler") = "unknown";
+#endif
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
   py::register_exception<InstabilityError>(m, "InstabilityError", PyExc_RuntimeError);
 

@@ -39,6 +39,11 @@ namespace {
 // chunks spread evenly over threads (with 1024, 8209 pairs made 9 chunks, split 5:4).
 constexpr long kChunk = 256;
 
+// How far ahead the gather fetches results, in entries (about eight particles), and the pair loop
+// particle data, in pairs. Measured at 16,000-64,000 particles (docs/performance.md, "Prefetching").
+constexpr int kGatherAhead = 64;
+constexpr long kPairAhead = 8;
+
 template <bool ENERGY>
 inline void add_energy(StepSums& sums, const ContactResult& r) {
   if constexpr (ENERGY) {
@@ -82,7 +87,16 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
   const Mat3& Einv = cell.particle_map_inv();
   const bool affine = !Einv.isIdentity(0.0);
   const double inv_dt = 1.0 / dt;
+  const long n_pairs = static_cast<long>(pairs.size());
   for (long p = begin; p < end; ++p) {
+    // Particle j of a pair a few ahead is anywhere in the arrays (i runs in order): fetch its
+    // position, velocity and spin now (a hint only).
+    if (p + kPairAhead < n_pairs) {
+      const int ja = pairs.j[p + kPairAhead];
+      EE_PREFETCH(&P.x[ja]);
+      EE_PREFETCH(&P.v[ja]);
+      EE_PREFETCH(&P.w[ja]);
+    }
     const int i = pairs.i[p], j = pairs.j[p];
     const Image& img = pairs.image[p];
     Vec3 l = P.x[j] - P.x[i];
@@ -251,10 +265,19 @@ void gather_forces(Particles& P, const PairList& pairs) {
   const long n = static_cast<long>(P.size());
   const int* off = pairs.gather_offset.data();
   const int* ent = pairs.gather_entry.data();
+  const PairList::Result* res = pairs.result.data();
+  const int n_ent = off[n];
 #pragma omp parallel for schedule(static)
   for (long q = 0; q < n; ++q) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero();
     for (int e = off[q]; e < off[q + 1]; ++e) {
+      // The entries of a particle's lower-id partners point all over the result array: fetch
+      // ahead (a hint only; the sums are the same).
+      if (e + kGatherAhead < n_ent) {
+        const char* a = reinterpret_cast<const char*>(res + (ent[e + kGatherAhead] >> 1));
+        EE_PREFETCH(a);
+        EE_PREFETCH(a + sizeof(PairList::Result) - 1);
+      }
       const int p = ent[e] >> 1;
       const PairList::Result& r = pairs.result[p];
       if (ent[e] & 1) { f -= r.force_on_i; t += r.torque_on_j; }

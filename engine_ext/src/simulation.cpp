@@ -385,9 +385,12 @@ RunResult Simulation::run(long n_steps) {
 }
 
 size_t Simulation::bytes() const {
-  const size_t n = P.size();
-  size_t b = n * (5 * sizeof(double) + 6 * sizeof(Vec3) + sizeof(int));
-  b += pairs.bytes() + neighbors.bytes();
+  // What the scene holds between steps, by capacity (the rebuild's transient bins are not held).
+  size_t b = P.id.capacity() * sizeof(int);
+  for (const auto* a : {&P.radius_m, &P.mass_kg, &P.inertia_kg_m2, &P.inv_mass, &P.inv_inertia})
+    b += a->capacity() * sizeof(double);
+  for (const auto* a : {&P.x, &P.v, &P.w, &P.force, &P.torque}) b += a->capacity() * sizeof(Vec3);
+  b += pairs.bytes() + neighbors.bytes();  // neighbors: the positions at the last rebuild
   b += wall_contacts.size() * (2 * sizeof(int) + sizeof(ContactHistory) + sizeof(Vec3));
   return b;
 }
