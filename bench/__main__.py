@@ -74,15 +74,17 @@ def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reo
     sim = ee.simulation(x, r, H, material=mat, options=ee.options(**opts), dt_s=dt_s)
     sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
     sim.run(warmup)
+    phases0 = dict(sim.phase_times_s()) if hasattr(sim, "phase_times_s") else {}  # older builds have none
     t0 = time.perf_counter()
     sim.run(steps)
     wall = time.perf_counter() - t0
+    phase_us = {k: 1e6 * (v - phases0[k]) / steps for k, v in sim.phase_times_s().items()} if phases0 else {}
     st = sim.contact_stats()
     return dict(pps=len(r) * steps / wall, wall_s=wall, steps=steps, n=len(r), dt_s=sim.dt_s, reorder=reorder,
                 bytes_per_particle=sim.bytes / len(r), rebuilds=sim.neighbor_rebuilds, n_pairs=sim.n_pairs,
                 n_contacts=st["n_contacts"], ns_per_contact_step=wall / steps / max(1, st["n_contacts"]) * 1e9,
                 stress_kPa=(sim.stress_Pa() / 1e3).tolist(), Z=st["Z"],
-                volume_rel_change=sim.volume_m3 / abs(np.linalg.det(H)) - 1.0)
+                volume_rel_change=sim.volume_m3 / abs(np.linalg.det(H)) - 1.0, phase_us_per_step=phase_us)
 
 
 def process_jobs(pack_path, steps, copies, reorder=True):

@@ -1,7 +1,7 @@
 """Throughput of two engine_ext builds on the same specimen and load, in one run.
 
     /usr/bin/python3 -m bench.compare_builds OLD_BUILD_PYTHON_DIR [NEW_BUILD_PYTHON_DIR]
-        [--steps N] [--repeat K] [--threads T] [--json PATH]
+        [--steps N] [--repeat K] [--threads T] [--tiles 4,4,2] [--reorder] [--json PATH]
 
 Each build is a folder holding the engine_ext package (e.g. build/python of a checkout of an
 older commit). Both run the bench's case (the 2000-sphere K0 specimen of `/usr/bin/python3 -m bench`,
@@ -25,23 +25,27 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def worker(build, pack_path, steps, threads):
+def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False):
     """Runs in a subprocess whose PYTHONPATH puts `build` first (ahead of the .pth of setup): the
     bench's own engine run (bench.__main__.engine_run: its material, load and warm-up)."""
     import engine_ext as ee
     if Path(ee.__file__).resolve().parent.parent != Path(build).resolve():
         raise RuntimeError(f"engine_ext came from {ee.__file__}, not from {build}")
-    from bench.__main__ import engine_run
-    pk = np.load(pack_path)
-    # Creation order on both: builds before issue 13 have no reorder option.
-    res = engine_run(pk["positions_m"], pk["radii_m"], pk["cell_H_m"], steps, threads, reorder=False)
-    return dict(pps=res["pps"], wall_s=res["wall_s"], engine=ee.__file__, stress_Pa=[[v * 1e3 for v in row]
-                                                                                        for row in res["stress_kPa"]])
+    from bench.__main__ import engine_run, tiled
+    pk = dict(np.load(pack_path))
+    x, r, H = tiled(pk, tiles) if tuple(tiles) != (1, 1, 1) else (pk["positions_m"], pk["radii_m"], pk["cell_H_m"])
+    # Creation order unless asked: builds before issue 13 have no reorder option.
+    res = engine_run(x, r, H, steps, threads, reorder=reorder)
+    return dict(pps=res["pps"], wall_s=res["wall_s"], engine=ee.__file__, n=len(r),
+                phase_us_per_step=res.get("phase_us_per_step", {}),
+                stress_Pa=[[v * 1e3 for v in row] for row in res["stress_kPa"]])
 
 
-def _spawn(build, pack_path, steps, threads):
+def _spawn(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False):
     cmd = [sys.executable, "-m", "bench.compare_builds", "--worker", str(build), "--pack", str(pack_path),
-           "--steps", str(steps), "--threads", str(threads)]
+           "--steps", str(steps), "--threads", str(threads), "--tiles", ",".join(map(str, tiles))]
+    if reorder:
+        cmd.append("--reorder")
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(build).resolve()), str(ROOT)]),
            "OMP_NUM_THREADS": str(threads)}
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env, cwd=str(ROOT)).stdout
@@ -57,11 +61,20 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--json", default=None)
     ap.add_argument("--results", default=None, help="also write a Markdown summary here")
+    ap.add_argument("--tiles", default="1,1,1",
+                    help="periodic replicas of the specimen along x,y,z (4,4,2: 64,000 particles)")
+    ap.add_argument("--reorder", action="store_true", help="particles in spatial order (as the bench runs)")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--pack", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
+    try:
+        tiles = tuple(int(v) for v in a.tiles.split(","))
+        if len(tiles) != 3 or min(tiles) < 1:
+            raise ValueError
+    except ValueError:
+        ap.error(f"--tiles = {a.tiles!r}: three integers >= 1, as 4,4,2")
     if a.worker:
-        print(json.dumps(worker(a.worker, a.pack, a.steps, a.threads)))
+        print(json.dumps(worker(a.worker, a.pack, a.steps, a.threads, tiles, a.reorder)))
         return
     if not a.old:
         ap.error("OLD_BUILD_PYTHON_DIR is required")
@@ -75,12 +88,18 @@ def main(argv=None):
     runs = {"old": [], "new": []}
     for k in range(a.repeat):
         for name, build in (("old", a.old), ("new", a.new)):
-            res = _spawn(build, pack_path, a.steps, a.threads)
+            res = _spawn(build, pack_path, a.steps, a.threads, tiles, a.reorder)
             runs[name].append(res)
-            print(f"[compare] repeat {k + 1}/{a.repeat} {name}: {res['pps'] / 1e6:.3f} M particle-steps/s", flush=True)
+            ph = " ".join(f"{p} {res['phase_us_per_step'][p]:.0f} us" for p in ("pairs", "gather", "integrate")
+                          if p in res["phase_us_per_step"])
+            print(f"[compare] repeat {k + 1}/{a.repeat} {name}: {res['pps'] / 1e6:.3f} M particle-steps/s"
+                  f" (N = {res['n']}{'; per step: ' + ph if ph else ''})", flush=True)
     med = {n: statistics.median(q["pps"] for q in runs[n]) for n in runs}
     s_old, s_new = (np.array(runs[n][-1]["stress_Pa"]) for n in ("old", "new"))
-    out = dict(old=a.old, new=a.new, steps=a.steps, threads=a.threads, repeat=a.repeat,
+    out = dict(old=a.old, new=a.new, steps=a.steps, threads=a.threads, repeat=a.repeat, tiles=list(tiles),
+               reorder=a.reorder, n_particles=runs["new"][-1]["n"],
+               phase_us_per_step_old=[q["phase_us_per_step"] for q in runs["old"]],
+               phase_us_per_step_new=[q["phase_us_per_step"] for q in runs["new"]],
                median_pps_old=med["old"], median_pps_new=med["new"], ratio_new_over_old=med["new"] / med["old"],
                all_pps_old=[q["pps"] for q in runs["old"]], all_pps_new=[q["pps"] for q in runs["new"]],
                stress_max_abs_diff_Pa=float(np.abs(s_new - s_old).max()), specimen=str(pack_path))
@@ -96,8 +115,11 @@ def markdown(o):
     return "\n".join([
         "# Two engine builds on the bench case", "",
         f"Command: `/usr/bin/python3 -m bench.compare_builds {o['old']} {o['new']} --repeat {o['repeat']} "
-        f"--steps {o['steps']} --threads {o['threads']}`. Both builds ran the bench's 2000-sphere K0 specimen "
-        "(`/usr/bin/python3 -m bench`), CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on, "
+        f"--steps {o['steps']} --threads {o['threads']}"
+        + (f" --tiles {','.join(map(str, o['tiles']))}" if o.get("tiles", [1, 1, 1]) != [1, 1, 1] else "")
+        + (" --reorder" if o.get("reorder") else "")
+        + f"`. Both builds ran the bench's 2000-sphere K0 specimen (N = {o.get('n_particles', 2000)} with its "
+        "periodic replicas; `/usr/bin/python3 -m bench`), CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on, "
         "in fresh subprocesses, alternating old and new; figures are medians of that one run.", "",
         "| build | median M particle-steps/s | all runs |", "|---|---|---|",
         f"| old: `{o['old']}` | {o['median_pps_old'] / 1e6:.3f} | {f(o['all_pps_old'])} |",

@@ -1,12 +1,4 @@
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  # GCC's OpenMP runtime, not LLVM's: YADE's interpreter already holds libgomp, and two OpenMP
-  # runtimes in one process do not share their threads.
-  find_library(EE_LIBGOMP NAMES gomp libgomp.so.1 REQUIRED)
-  set(OpenMP_CXX_FLAGS "-fopenmp=libgomp" CACHE STRING "" FORCE)
-  set(OpenMP_CXX_LIB_NAMES "gomp" CACHE STRING "" FORCE)
-  set(OpenMP_gomp_LIBRARY "${EE_LIBGOMP}" CACHE FILEPATH "" FORCE)
-endif()
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
 find_package(pybind11 CONFIG REQUIRED)

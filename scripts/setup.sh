@@ -6,7 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 PKGS="yade libeigen3-dev voro++-dev pybind11-dev python3-dev python3-numpy python3-scipy \
-python3-matplotlib python3-pytest cmake g++ clang make libomp-dev libgtest-dev lammps liggghts openmpi-bin \
+python3-matplotlib python3-pytest cmake g++ make libomp-dev libgtest-dev lammps liggghts openmpi-bin \
 slurm-wlm munge"
 
 if [ "${SKIP_APT:-0}" != "1" ]; then
@@ -25,16 +25,7 @@ if [ "${SKIP_APT:-0}" != "1" ]; then
 fi
 
 # Generic x86-64 code (no -march=native) so the module runs on any machine of this kind.
-# Compiled by clang++: the same IEEE operations as g++ (bitwise the same motion, tested by
-# bench.compare_builds), in fewer instructions: 1.07x the g++ 12 build's throughput on the bench
-# case (docs/performance.md). OpenMP stays GCC's libgomp, the runtime YADE itself loads.
-CXX_COMPILER="${CXX_COMPILER:-clang++}"
-if [ -f build/CMakeCache.txt ] && ! grep -q "CMAKE_CXX_COMPILER:.*=$(command -v "$CXX_COMPILER")\$" build/CMakeCache.txt; then
-  echo "[setup] build/ was configured with another compiler: reconfiguring it"
-  rm -rf build
-fi
-cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER="$CXX_COMPILER" \
-  -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DPython3_EXECUTABLE=/usr/bin/python3 >/dev/null
 cmake --build build -j2
 echo "[setup] built: $(ls build/python/engine_ext/_core*.so 2>/dev/null || true)"
 

@@ -14,7 +14,7 @@ The source of each figure is recorded with the submission.
 Measured on this project's 2-core VM (docs/cluster.md): a campaign-1 YADE process holds
 about 300 MB (maximum resident set of `yade -n -x studies/rayleigh.py` for 400 and
 2000 spheres: 299 and 301 MB); engine_ext's state is about 1 kB per particle
-(bench: ext_bytes_per_particle 952 B); two threads gave 1.2-1.8x one.
+(bench: ext_bytes_per_particle 928 B); two threads gave 1.2-1.8x one.
 """
 from __future__ import annotations
 

@@ -275,6 +275,13 @@ def test_energy_balance_closes_within_half_percent(dense500):
     assert abs(wv - e["boundary_work_J"]) < 1e-4 * abs(e["boundary_work_J"])
 
 
+def test_parallel_regions_really_get_two_threads():
+    """The thread-count test below compares 1 and 2 threads; it means something only if a
+    parallel region of the module gets its 2 threads (a build without OpenMP gets 1)."""
+    assert ee._core.openmp_team_size(1) == 1
+    assert ee._core.openmp_team_size(2) == 2
+
+
 def test_threads_and_resume_are_bitwise_reproducible(dense500):
     """1 and 2 threads give bitwise-identical states (fixed-order reductions), and a run resumed
     from get_state() repeats the uninterrupted run bit for bit."""

@@ -4,6 +4,9 @@
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 #include "engine_ext/cell_kinematics.hpp"
 #include "engine_ext/contact_law.hpp"
@@ -197,6 +200,22 @@ PYBIND11_MODULE(_core, m) {
 #else
   m.attr("compiler") = "unknown";
 #endif
+  // A build whose OpenMP pragmas were not compiled (clang++ -fopenmp=libgomp does that, silently)
+  // runs every thread count on one thread and still passes the thread-count bitwise tests; this
+  // lets a test see the team a parallel region of this module really gets.
+  m.def("openmp_team_size", [](int n) {
+    int got = 1;
+#ifdef _OPENMP
+#pragma omp parallel num_threads(n)
+    {
+#pragma omp single
+      got = omp_get_num_threads();
+    }
+#else
+    (void)n;
+#endif
+    return got;
+  }, py::arg("threads"), "Threads that a parallel region of this module gets when it asks for `threads`.");
   py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
   py::register_exception<InstabilityError>(m, "InstabilityError", PyExc_RuntimeError);
 

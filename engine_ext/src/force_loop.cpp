@@ -40,9 +40,12 @@ namespace {
 constexpr long kChunk = 256;
 
 // How far ahead the gather fetches results, in entries (about eight particles), and the pair loop
-// particle data, in pairs. Measured at 16,000-64,000 particles (docs/performance.md, "Prefetching").
+// particle data, in pairs; and from which list size on. Measured on the bench case: 1.12x at
+// 16,000 particles (66k pairs) and 1.22x at 64,000, nothing at 8000 (33k pairs), 0.97x at 2000,
+// where everything is in cache already (docs/performance.md, "Prefetching").
 constexpr int kGatherAhead = 64;
 constexpr long kPairAhead = 8;
+constexpr size_t kPrefetchFromPairs = 50000;
 
 template <bool ENERGY>
 inline void add_energy(StepSums& sums, const ContactResult& r) {
@@ -88,10 +91,11 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
   const bool affine = !Einv.isIdentity(0.0);
   const double inv_dt = 1.0 / dt;
   const long n_pairs = static_cast<long>(pairs.size());
+  const bool prefetch = pairs.size() >= kPrefetchFromPairs;
   for (long p = begin; p < end; ++p) {
     // Particle j of a pair a few ahead is anywhere in the arrays (i runs in order): fetch its
     // position, velocity and spin now (a hint only).
-    if (p + kPairAhead < n_pairs) {
+    if (prefetch && p + kPairAhead < n_pairs) {
       const int ja = pairs.j[p + kPairAhead];
       EE_PREFETCH(&P.x[ja]);
       EE_PREFETCH(&P.v[ja]);
@@ -267,13 +271,14 @@ void gather_forces(Particles& P, const PairList& pairs) {
   const int* ent = pairs.gather_entry.data();
   const PairList::Result* res = pairs.result.data();
   const int n_ent = off[n];
+  const bool prefetch = pairs.size() >= kPrefetchFromPairs;
 #pragma omp parallel for schedule(static)
   for (long q = 0; q < n; ++q) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero();
     for (int e = off[q]; e < off[q + 1]; ++e) {
       // The entries of a particle's lower-id partners point all over the result array: fetch
       // ahead (a hint only; the sums are the same).
-      if (e + kGatherAhead < n_ent) {
+      if (prefetch && e + kGatherAhead < n_ent) {
         const char* a = reinterpret_cast<const char*>(res + (ent[e + kGatherAhead] >> 1));
         EE_PREFETCH(a);
         EE_PREFETCH(a + sizeof(PairList::Result) - 1);
