@@ -216,24 +216,34 @@ def peer_runs(pack, steps, dt_s):
     return out
 
 
-def scaling_runs(pack, steps, dt_s, quick):
+def scaling_runs(pack, steps, dt_s, quick, passes=3):
     """Cost against N on periodic replicas of the specimen (2k ... 64k), 1 thread, reordered;
-    the largest also without reordering."""
+    the largest also without reordering. The sizes are run in turn `passes` times (1 with quick)
+    and each keeps its fastest pass: another tenant of a shared machine only ever slows a run,
+    and one slow minute on a single size would tilt the fitted exponent either way."""
     reps_list = [(1, 1, 1), (2, 1, 1), (2, 2, 1), (2, 2, 2), (4, 2, 2)] + ([] if quick else [(4, 4, 2)])
+    packs = [tiled(pack, reps) for reps in reps_list]
+    runs = [[] for _ in packs]
+    for k in range(1 if quick else passes):
+        for (xs, rs, Hs), got in zip(packs, runs):
+            n_steps = max(500, int(steps * 2000 / len(rs)))
+            res = engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s)
+            got.append(dict(n=len(rs), seconds_per_step=res["wall_s"] / n_steps, pps=res["pps"],
+                            bytes_per_particle=res["bytes_per_particle"],
+                            ns_per_contact_step=res["ns_per_contact_step"]))
+            print(f"[bench] pass {k + 1}, N = {len(rs):6d}: {res['pps']/1e6:6.2f} M particle-steps/s", flush=True)
     scaling = []
-    for reps in reps_list:
-        xs, rs, Hs = tiled(pack, reps)
-        n_steps = max(500, int(steps * 2000 / len(rs)))
-        res = engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s)
-        scaling.append(dict(n=len(rs), seconds_per_step=res["wall_s"] / n_steps, pps=res["pps"],
-                            bytes_per_particle=res["bytes_per_particle"], ns_per_contact_step=res["ns_per_contact_step"]))
-        print(f"[bench] N = {len(rs):6d}: {res['pps']/1e6:6.2f} M particle-steps/s", flush=True)
-    plain = engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s, reorder=False)
+    for got in runs:
+        best = dict(min(got, key=lambda g: g["seconds_per_step"]))
+        best["pps_all"] = [g["pps"] for g in got]
+        scaling.append(best)
+    xs, rs, Hs = packs[-1]
+    plain = engine_run(xs, rs, Hs, max(500, int(steps * 2000 / len(rs))), 1, dt_s=dt_s, reorder=False)
     n_arr = np.array([s["n"] for s in scaling], float)
     t_arr = np.array([s["seconds_per_step"] for s in scaling])
     return dict(scaling=scaling, scaling_exponent=float(np.polyfit(np.log(n_arr), np.log(t_arr), 1)[0]),
-                reorder_gain_largest=scaling[-1]["pps"] / plain["pps"], largest_n=len(rs),
-                largest_pps_no_reorder=plain["pps"])
+                scaling_passes=len(runs[0]), reorder_gain_largest=scaling[-1]["pps"] / plain["pps"],
+                largest_n=len(rs), largest_pps_no_reorder=plain["pps"])
 
 
 # The thesis's campaign-1 specimen and programme (campaigns.md): 16,672 particles, 5 Hz, ~70 cycles.

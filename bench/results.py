@@ -63,7 +63,8 @@ def write_results(o, a, path):
         f"yade-batch `-j 2`): **{js:.2f}x** (target >= 1.9x: {_target(js >= 1.9)}).",
         f"- Memory: **{o['ext_bytes_per_particle']:.0f} bytes per particle** (target <= 600: "
         f"{_target(o['ext_bytes_per_particle'] <= 600)}).",
-        f"- Cost against N (1 thread, reordered, periodic replicas {o['scaling'][0]['n']} ... {o['largest_n']}): "
+        f"- Cost against N (1 thread, reordered, periodic replicas {o['scaling'][0]['n']} ... {o['largest_n']}, "
+        f"fastest of {o.get('scaling_passes', 1)} passes per size): "
         f"exponent **{o['scaling_exponent']:.3f}** (target 1.00 +- 0.05: {_target(abs(o['scaling_exponent'] - 1) <= 0.05)}).",
         f"- Reordering: {o['reorder_gain_2k']:.2f}x at {o['n_particles']} particles (medians), "
         f"{o['reorder_gain_largest']:.2f}x at {o['largest_n']} (single runs, 1 thread, against creation order).",
@@ -73,9 +74,10 @@ def write_results(o, a, path):
         f"(N = {o['reference_path_pps_at_n']}, 1 thread): **{o['reference_path_wall_h']:.0f} h** per path "
         "and core; with one path per core, two paths in that time.", "",
         "## Cost against N", "",
-        "| N | M particle-steps/s | ns per contact-step | bytes/particle |", "|---|---|---|---|"]
-    lines += [f"| {s['n']} | {s['pps']/1e6:.2f} | {s['ns_per_contact_step']:.0f} | {s['bytes_per_particle']:.0f} |"
-              for s in o["scaling"]]
+        "| N | M particle-steps/s (fastest pass) | all passes | ns per contact-step | bytes/particle |",
+        "|---|---|---|---|---|"]
+    lines += [f"| {s['n']} | {s['pps']/1e6:.2f} | {', '.join(f'{v/1e6:.2f}' for v in s.get('pps_all', [s['pps']]))} "
+              f"| {s['ns_per_contact_step']:.0f} | {s['bytes_per_particle']:.0f} |" for s in o["scaling"]]
     lines += ["", f"At N = {o['largest_n']} without reordering: {o['largest_pps_no_reorder']/1e6:.2f} M.", ""]
     for peer, key in (("LAMMPS", "lammps_run_1t"), ("LIGGGHTS", "liggghts_run_1t")):
         run = o.get(key)
