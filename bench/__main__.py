@@ -224,9 +224,10 @@ def scaling_runs(pack, steps, dt_s, quick, passes=3):
     reps_list = [(1, 1, 1), (2, 1, 1), (2, 2, 1), (2, 2, 2), (4, 2, 2)] + ([] if quick else [(4, 4, 2)])
     packs = [tiled(pack, reps) for reps in reps_list]
     runs = [[] for _ in packs]
+    steps_for = lambda n: max(500, int(steps * 2000 / n))  # noqa: E731  (the same particle-steps at every N)
     for k in range(1 if quick else passes):
         for (xs, rs, Hs), got in zip(packs, runs):
-            n_steps = max(500, int(steps * 2000 / len(rs)))
+            n_steps = steps_for(len(rs))
             res = engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s)
             got.append(dict(n=len(rs), seconds_per_step=res["wall_s"] / n_steps, pps=res["pps"],
                             bytes_per_particle=res["bytes_per_particle"],
@@ -238,7 +239,7 @@ def scaling_runs(pack, steps, dt_s, quick, passes=3):
         best["pps_all"] = [g["pps"] for g in got]
         scaling.append(best)
     xs, rs, Hs = packs[-1]
-    plain = engine_run(xs, rs, Hs, max(500, int(steps * 2000 / len(rs))), 1, dt_s=dt_s, reorder=False)
+    plain = engine_run(xs, rs, Hs, steps_for(len(rs)), 1, dt_s=dt_s, reorder=False)
     n_arr = np.array([s["n"] for s in scaling], float)
     t_arr = np.array([s["seconds_per_step"] for s in scaling])
     return dict(scaling=scaling, scaling_exponent=float(np.polyfit(np.log(n_arr), np.log(t_arr), 1)[0]),

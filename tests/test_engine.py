@@ -280,6 +280,8 @@ def test_parallel_regions_really_get_two_threads():
     parallel region of the module gets its 2 threads (a build without OpenMP gets 1)."""
     assert ee._core.openmp_team_size(1) == 1
     assert ee._core.openmp_team_size(2) == 2
+    with pytest.raises(ValueError, match="threads"):
+        ee._core.openmp_team_size(0)
 
 
 def test_threads_and_resume_are_bitwise_reproducible(dense500):

@@ -204,6 +204,7 @@ PYBIND11_MODULE(_core, m) {
   // runs every thread count on one thread and still passes the thread-count bitwise tests; this
   // lets a test see the team a parallel region of this module really gets.
   m.def("openmp_team_size", [](int n) {
+    require(n >= 1, "threads", n, "an integer >= 1");
     int got = 1;
 #ifdef _OPENMP
 #pragma omp parallel num_threads(n)
