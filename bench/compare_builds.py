@@ -33,7 +33,7 @@ def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False):
         raise RuntimeError(f"engine_ext came from {ee.__file__}, not from {build}")
     from bench.__main__ import engine_run, tiled
     pk = dict(np.load(pack_path))
-    x, r, H = tiled(pk, tiles) if tuple(tiles) != (1, 1, 1) else (pk["positions_m"], pk["radii_m"], pk["cell_H_m"])
+    x, r, H = tiled(pk, tiles)  # (1, 1, 1): the specimen itself
     # Creation order unless asked: builds before issue 13 have no reorder option.
     res = engine_run(x, r, H, steps, threads, reorder=reorder)
     return dict(pps=res["pps"], wall_s=res["wall_s"], engine=ee.__file__, n=len(r),

@@ -34,7 +34,7 @@ import numpy as np
 from studies import summarize_campaign1 as SC
 from studies.campaign1.config import WALL_LAYER, interior_e_of_box, layer_share
 from studies.campaign1.measures import collapse_index
-from studies.campaign1.outputs import boundary_of, rnde_group
+from studies.campaign1.outputs import boundary_of, rnde_of
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -108,13 +108,7 @@ def _row(s, rnde):
 
 
 def _rnde(runs):
-    shv = {rnde_group(s): s for s in runs if s["path"] == "SHV" and s.get("liquefied")}
-    out = {}
-    for s in runs:
-        ref = shv.get(rnde_group(s))
-        out[s["label"]] = (s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
-                           if ref is not None and s.get("liquefied") else None)
-    return out
+    return {s["label"]: rnde for s, (rnde, _) in zip(runs, rnde_of(runs))}
 
 
 def _f(x, fmt="{:.3f}"):

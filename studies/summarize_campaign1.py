@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from studies.campaign1.measures import collapse_index
-from studies.campaign1.outputs import rnde_group
+from studies.campaign1.outputs import rnde_group, rnde_of
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,11 +61,8 @@ def gather(roots):
     for s in runs:
         best[(s["path"],) + rnde_group(s)] = s
     out = list(best.values())
-    shv = {rnde_group(s): s for s in out if s["path"] == "SHV" and s.get("liquefied")}
-    for s in out:
-        ref = shv.get(rnde_group(s))
-        s["rnde"] = (s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
-                     if ref is not None and s.get("liquefied") and ref.get("nde_at_liquefaction") else None)
+    for s, (rnde, _) in zip(out, rnde_of(out)):
+        s["rnde"] = rnde
         s["_family"] = _family(s["path"])
         s["_param"] = _param(s["path"])
     out.sort(key=lambda s: (float(s["e"]), FAMILY_ORDER.index(s["_family"]), s["_param"] or 0.0, s["path"]))

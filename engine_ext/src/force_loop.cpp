@@ -284,7 +284,7 @@ void gather_forces(Particles& P, const PairList& pairs) {
         EE_PREFETCH(a + sizeof(PairList::Result) - 1);
       }
       const int p = ent[e] >> 1;
-      const PairList::Result& r = pairs.result[p];
+      const PairList::Result& r = res[p];
       if (ent[e] & 1) { f -= r.force_on_i; t += r.torque_on_j; }
       else { f += r.force_on_i; t += r.torque_on_i; }
     }

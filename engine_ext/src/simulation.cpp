@@ -385,7 +385,8 @@ RunResult Simulation::run(long n_steps) {
 }
 
 size_t Simulation::bytes() const {
-  // What the scene holds between steps, by capacity (the rebuild's transient bins are not held).
+  // What the scene holds between steps: arrays by capacity, wall contacts by count (the
+  // rebuild's transient bins are not held).
   size_t b = P.id.capacity() * sizeof(int);
   for (const auto* a : {&P.radius_m, &P.mass_kg, &P.inertia_kg_m2, &P.inv_mass, &P.inv_inertia})
     b += a->capacity() * sizeof(double);

@@ -118,6 +118,18 @@ def rnde_group(s):
     return float(s["e"]), s.get("e_basis", "specimen"), boundary_of(s)
 
 
+def rnde_of(summaries):
+    """[(rnde, reference SHV summary or None)] for each summary, in order: NDE / NDE(SHV of the
+    same rnde_group), where both liquefied; None otherwise."""
+    shv = {rnde_group(s): s for s in summaries if s.get("path") == "SHV" and s.get("liquefied")}
+    out = []
+    for s in summaries:
+        ref = shv.get(rnde_group(s))
+        ok = ref is not None and s.get("liquefied") and ref.get("nde_at_liquefaction")
+        out.append((s["nde_at_liquefaction"] / ref["nde_at_liquefaction"] if ok else None, ref))
+    return out
+
+
 def update_rnde(out_root, quiet=False):
     """Fills 'rnde' = NDE / NDE(SHV, same e) in every summary.json under out_root whose SHV
     sibling liquefied; returns the number of summaries updated."""
@@ -128,13 +140,8 @@ def update_rnde(out_root, quiet=False):
             sums[p] = json.loads(p.read_text())
         except (OSError, ValueError):
             continue
-    shv = {rnde_group(s): s for s in sums.values() if s.get("path") == "SHV" and s.get("liquefied")}
     n = 0
-    for p, s in sums.items():
-        ref = shv.get(rnde_group(s))
-        val = None
-        if ref is not None and s.get("liquefied") and ref.get("nde_at_liquefaction"):
-            val = s["nde_at_liquefaction"] / ref["nde_at_liquefaction"]
+    for (p, s), (val, ref) in zip(sums.items(), rnde_of(list(sums.values()))):
         if val != s.get("rnde"):
             s["rnde"] = val
             s["rnde_reference"] = None if ref is None else ref["label"]
