@@ -65,12 +65,14 @@ def tiled(pack, reps):
     return np.vstack(xs), np.concatenate(rs), H * np.array(reps, float)[None, :]
 
 
-def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reorder=True):
+def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reorder=True, kernel_isa=None):
     mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
                       mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
     opts = dict(rolling=rolling, threads=threads)
     if reorder:  # only then: builds before issue 13 (bench.compare_builds) have no such option
         opts["reorder"] = True
+    if kernel_isa:  # likewise: builds before the four-lane kernel have no kernel_isa
+        opts["kernel_isa"] = kernel_isa
     sim = ee.simulation(x, r, H, material=mat, options=ee.options(**opts), dt_s=dt_s)
     sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
     sim.run(warmup)
@@ -84,7 +86,8 @@ def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reo
                 bytes_per_particle=sim.bytes / len(r), rebuilds=sim.neighbor_rebuilds, n_pairs=sim.n_pairs,
                 n_contacts=st["n_contacts"], ns_per_contact_step=wall / steps / max(1, st["n_contacts"]) * 1e9,
                 stress_kPa=(sim.stress_Pa() / 1e3).tolist(), Z=st["Z"],
-                volume_rel_change=sim.volume_m3 / abs(np.linalg.det(H)) - 1.0, phase_us_per_step=phase_us)
+                volume_rel_change=sim.volume_m3 / abs(np.linalg.det(H)) - 1.0, phase_us_per_step=phase_us,
+                kernel_isa=getattr(sim.options, "kernel_isa", "n/a"))
 
 
 def process_jobs(pack_path, steps, copies, reorder=True):

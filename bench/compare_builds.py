@@ -2,6 +2,7 @@
 
     /usr/bin/python3 -m bench.compare_builds OLD_BUILD_PYTHON_DIR [NEW_BUILD_PYTHON_DIR]
         [--steps N] [--repeat K] [--threads T] [--tiles 4,4,2] [--reorder] [--json PATH]
+        [--kernel-isa-old auto|avx2|sse2] [--kernel-isa-new auto|avx2|sse2]
 
 Each build is a folder holding the engine_ext package (e.g. build/python of a checkout of an
 older commit). Both run the bench's case (the 2000-sphere K0 specimen of `/usr/bin/python3 -m bench`,
@@ -25,7 +26,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False):
+def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False, kernel_isa=None):
     """Runs in a subprocess whose PYTHONPATH puts `build` first (ahead of the .pth of setup): the
     bench's own engine run (bench.__main__.engine_run: its material, load and warm-up)."""
     import engine_ext as ee
@@ -35,17 +36,19 @@ def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False):
     pk = dict(np.load(pack_path))
     x, r, H = tiled(pk, tiles)  # (1, 1, 1): the specimen itself
     # Creation order unless asked: builds before issue 13 have no reorder option.
-    res = engine_run(x, r, H, steps, threads, reorder=reorder)
+    res = engine_run(x, r, H, steps, threads, reorder=reorder, kernel_isa=kernel_isa)
     return dict(pps=res["pps"], wall_s=res["wall_s"], engine=ee.__file__, n=len(r),
                 phase_us_per_step=res.get("phase_us_per_step", {}),
                 stress_Pa=[[v * 1e3 for v in row] for row in res["stress_kPa"]])
 
 
-def _spawn(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False):
+def _spawn(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False, kernel_isa=None):
     cmd = [sys.executable, "-m", "bench.compare_builds", "--worker", str(build), "--pack", str(pack_path),
            "--steps", str(steps), "--threads", str(threads), "--tiles", ",".join(map(str, tiles))]
     if reorder:
         cmd.append("--reorder")
+    if kernel_isa:
+        cmd += ["--kernel-isa-new", kernel_isa]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(build).resolve()), str(ROOT)]),
            "OMP_NUM_THREADS": str(threads)}
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env, cwd=str(ROOT)).stdout
@@ -64,6 +67,10 @@ def main(argv=None):
     ap.add_argument("--tiles", default="1,1,1",
                     help="periodic replicas of the specimen along x,y,z (4,4,2: 64,000 particles)")
     ap.add_argument("--reorder", action="store_true", help="particles in spatial order (as the bench runs)")
+    ap.add_argument("--kernel-isa-old", default=None, choices=("auto", "avx2", "sse2"),
+                    help="the old build's pair-kernel instruction set (builds with the four-lane kernel only)")
+    ap.add_argument("--kernel-isa-new", default=None, choices=("auto", "avx2", "sse2"),
+                    help="the same for the new build (OLD and NEW may be one build: compares the two)")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--pack", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -74,7 +81,7 @@ def main(argv=None):
     except ValueError:
         ap.error(f"--tiles = {a.tiles!r}: three integers >= 1, as 4,4,2")
     if a.worker:
-        print(json.dumps(worker(a.worker, a.pack, a.steps, a.threads, tiles, a.reorder)))
+        print(json.dumps(worker(a.worker, a.pack, a.steps, a.threads, tiles, a.reorder, a.kernel_isa_new)))
         return
     if not a.old:
         ap.error("OLD_BUILD_PYTHON_DIR is required")
@@ -87,8 +94,8 @@ def main(argv=None):
     pack_path = specimen()
     runs = {"old": [], "new": []}
     for k in range(a.repeat):
-        for name, build in (("old", a.old), ("new", a.new)):
-            res = _spawn(build, pack_path, a.steps, a.threads, tiles, a.reorder)
+        for name, build, isa in (("old", a.old, a.kernel_isa_old), ("new", a.new, a.kernel_isa_new)):
+            res = _spawn(build, pack_path, a.steps, a.threads, tiles, a.reorder, isa)
             runs[name].append(res)
             ph = " ".join(f"{p} {res['phase_us_per_step'][p]:.0f} us" for p in ("pairs", "gather", "integrate")
                           if p in res["phase_us_per_step"])
@@ -96,7 +103,8 @@ def main(argv=None):
                   f" (N = {res['n']}{'; per step: ' + ph if ph else ''})", flush=True)
     med = {n: statistics.median(q["pps"] for q in runs[n]) for n in runs}
     s_old, s_new = (np.array(runs[n][-1]["stress_Pa"]) for n in ("old", "new"))
-    out = dict(old=a.old, new=a.new, steps=a.steps, threads=a.threads, repeat=a.repeat, tiles=list(tiles),
+    out = dict(old=a.old, new=a.new, kernel_isa_old=a.kernel_isa_old, kernel_isa_new=a.kernel_isa_new,
+               steps=a.steps, threads=a.threads, repeat=a.repeat, tiles=list(tiles),
                reorder=a.reorder, n_particles=runs["new"][-1]["n"],
                phase_us_per_step_old=[q["phase_us_per_step"] for q in runs["old"]],
                phase_us_per_step_new=[q["phase_us_per_step"] for q in runs["new"]],

@@ -23,6 +23,8 @@ add_library(engine_ext_core STATIC
 target_include_directories(engine_ext_core PUBLIC include ${VORO_INCLUDE})
 target_link_libraries(engine_ext_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX ${VORO_LIB})
 target_compile_options(engine_ext_core PRIVATE -Wall -Wextra)
+# psabi: the 32-byte lane types of lanes.hpp cross no ABI boundary (all inline), in any file that includes it.
+target_compile_options(engine_ext_core PUBLIC -Wno-psabi)
 
 # Python module, laid out with the pure-Python package in build/python/engine_ext.
 # NO_EXTRAS: keep symbols (no strip) so perf and callgrind can attribute time.

@@ -284,6 +284,45 @@ def test_parallel_regions_really_get_two_threads():
         ee._core.openmp_team_size(0)
 
 
+@pytest.mark.skipif(not ee._core.cpu_has_avx2, reason="this CPU has no AVX2: the four-lane pair loop cannot run")
+def test_four_lane_avx2_pair_loop_is_bitwise_the_one_contact_loop(dense500):
+    """The AVX2 pair loop (four contacts per lane group) and the one-contact loop give bitwise the
+    same positions, spins, forces, contact states and stress after 2000 steps of CV shear at 5 %
+    strain, with rolling and twisting on, rolling off and twisting off; the runs slide (> 10 % of
+    the contacts) and reach the rolling limit (> 10 %), so both capped branches are exercised."""
+    for kw in ({}, dict(rolling=False), dict(twisting=False)):
+        runs = []
+        for isa in ("avx2", "sse2"):
+            sim = _sim(dense500, kernel_isa=isa, **kw)
+            sim.set_strain_path(ee.strain_path(frequency_hz=50.0, ramp_cycles=0.0, gxy=0.05))
+            sim.run(2000)
+            st = sim.contact_stats()
+            assert st["sliding_fraction"] > 0.1
+            if kw.get("rolling", True):
+                assert st["rolling_limit_fraction"] > 0.1
+            c = sim.contacts()
+            runs.append([sim.positions_m, sim.get_state()["spins_rad_per_s"], sim.forces_N, sim.stress_Pa(),
+                         c["tangential_force_on_i_N"], c["rolling_moment_on_i_Nm"], c["sliding"]])
+        for a, b in zip(*runs):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_kernel_isa_is_checked():
+    """An unknown kernel_isa, or avx2 on a CPU without it, is refused with one line naming it."""
+    p = dict(positions_m=np.zeros((1, 3)), radii_m=np.array([1e-3]), cell_H_m=np.eye(3) * 0.01)
+    with pytest.raises(ValueError, match="kernel_isa = 'avx512' is out of range: one of auto, avx2, sse2"):
+        _sim(p, kernel_isa="avx512")
+    sim = _sim(p, kernel_isa="sse2")
+    if not ee._core.cpu_has_avx2:
+        with pytest.raises(ValueError, match="kernel_isa = 'avx2': this CPU has no AVX2"):
+            _sim(p, kernel_isa="avx2")
+    bad = sim.options
+    bad.kernel_isa = "fast"
+    with pytest.raises(ValueError, match="kernel_isa"):
+        sim.options = bad
+    assert sim.options.kernel_isa == "sse2"
+
+
 def test_threads_and_resume_are_bitwise_reproducible(dense500):
     """1 and 2 threads give bitwise-identical states (fixed-order reductions), and a run resumed
     from get_state() repeats the uninterrupted run bit for bit."""

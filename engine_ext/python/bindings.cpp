@@ -200,6 +200,7 @@ PYBIND11_MODULE(_core, m) {
 #else
   m.attr("compiler") = "unknown";
 #endif
+  m.attr("cpu_has_avx2") = cpu_has_avx2();  // the pair kernel's four-lane loop uses it under kernel_isa "auto"
   // A build whose OpenMP pragmas were not compiled (clang++ -fopenmp=libgomp does that, silently)
   // runs every thread count on one thread and still passes the thread-count bitwise tests; this
   // lets a test see the team a parallel region of this module really gets.
@@ -284,6 +285,7 @@ PYBIND11_MODULE(_core, m) {
       .def_readwrite("max_overlap_ratio", &Options::max_overlap_ratio)
       .def_readwrite("threads", &Options::threads)
       .def_readwrite("reorder", &Options::reorder)
+      .def_readwrite("kernel_isa", &Options::kernel_isa)
       .def_readwrite("refuse_unstable_damping", &Options::refuse_unstable_damping);
 
   py::class_<StrainComponent>(m, "StrainComponent")
@@ -377,6 +379,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property("options", [](const Simulation& s) { return s.options; },
                     [](Simulation& s, const Options& o) {
                       require(o.threads >= 1, "threads", o.threads, "[1, 256]");
+                      check_kernel_isa(o.kernel_isa);
                       s.options = o;
                     })
       .def("set_velocity_gradient", &Simulation::set_velocity_gradient, py::arg("L_per_s"))

@@ -1,11 +1,14 @@
 // The thesis contact law as small pure functions, one per slot (normal, damping,
 // tangential, rolling), in the manner of LAMMPS's GRANULAR sub-models. Every function
 // takes explicit inputs and returns explicit outputs; the history is a typed struct
-// carried between steps by carry_into_frame().
+// carried between steps by carry_into_frame(). The slots the kernel calls are templates over
+// the lane type R (lanes.hpp): double for one contact, Pack4 for four side by side; branches
+// are selects, with std::min/max semantics kept, so every lane gets the double's bits.
 #pragma once
 #include <algorithm>
 #include <cmath>
 
+#include "lanes.hpp"
 #include "types.hpp"
 
 namespace ee {
@@ -24,7 +27,7 @@ inline double effective_mass(double m1, double m2) {
 }
 
 // Rolling radius from the two lever arms (Eq. 3.18): 1/R_r = 1/|r_1| + 1/|r_2|.
-EE_HOT double rolling_radius(double lever1_m, double lever2_m) {
+template <class R> EE_HOT R rolling_radius(R lever1_m, R lever2_m) {
   return lever1_m * lever2_m / (lever1_m + lever2_m);
 }
 // Against a wall (|r_2| -> inf): R_r = |r_1|.
@@ -39,14 +42,14 @@ inline double dashpot_coefficient(double eta, double m_eff, double kn) {
 
 // F_n = max(0, k_n s_n + c_n ds_n/dt); never attractive, so the contact force ends when
 // F_n returns to zero, possibly before the overlap does.
-EE_HOT double normal_force(double kn, double cn, double overlap_m, double overlap_rate_m_per_s) {
-  return std::max(0.0, kn * overlap_m + cn * overlap_rate_m_per_s);
+template <class R> EE_HOT R normal_force(R kn, R cn, R overlap_m, R overlap_rate_m_per_s) {
+  return lane_max(splat(0.0, R()), kn * overlap_m + cn * overlap_rate_m_per_s);
 }
 
 // Overlap rate at the force evaluation time t_n, extrapolated to second order from the
 // rates over the last two steps (t_n-1/2 and t_n-3/2). The plain leapfrog uses the lagged
 // half-step rate, a first-order error of about eta*pi/(2N) in the damping force.
-EE_HOT double overlap_rate_at_step(double rate_half_step, double rate_prev_half_step) {
+template <class R> EE_HOT R overlap_rate_at_step(R rate_half_step, R rate_prev_half_step) {
   return 1.5 * rate_half_step - 0.5 * rate_prev_half_step;
 }
 
@@ -55,9 +58,9 @@ EE_HOT double overlap_rate_at_step(double rate_half_step, double rate_prev_half_
 // the force of step n over (t_n - dt/2, t_n + dt/2), so the first impulse is scaled to the
 // true contact time t_n + dt/2 - t_c. Without it the restitution carries a first-order error
 // that depends on when in a step the contact begins.
-EE_HOT double contact_start_weight(double overlap_m, double overlap_rate_m_per_s, double dt_s) {
-  if (overlap_rate_m_per_s <= 0.0) return 1.0;
-  return std::min(1.5, 0.5 + overlap_m / (overlap_rate_m_per_s * dt_s));
+template <class R> EE_HOT R contact_start_weight(R overlap_m, R overlap_rate_m_per_s, double dt_s) {
+  return select(overlap_rate_m_per_s <= splat(0.0, R()), splat(1.0, R()),
+                lane_min(splat(1.5, R()), 0.5 + overlap_m / (overlap_rate_m_per_s * dt_s)));
 }
 
 // ---- history ----------------------------------------------------------------------
@@ -80,45 +83,45 @@ struct ContactHistory {
 // form with tan(phi/2) ~ phi/2, which is exactly orthogonal. So magnitudes are kept and a
 // rigidly rotating loaded pair does no spurious work. One FrameRotation is built per
 // contact and step, and applied to both the tangential force and the rolling moment.
-struct FrameRotation {
-  Vec3 axis;     // n_old x n_new (|axis| = sin theta)
-  double c;      // cos theta
-  double k;      // 1 / (1 + cos theta)
-  Vec3 n;        // n_new
-  double t, s;   // Cayley: t = phi/2, s = 2 / (1 + t^2)
+template <class R> struct FrameRotation {
+  V3<R> axis;    // n_old x n_new (|axis| = sin theta)
+  R c;           // cos theta
+  R k;           // 1 / (1 + cos theta)
+  V3<R> n;       // n_new
+  R t, s;        // Cayley: t = phi/2, s = 2 / (1 + t^2)
 
-  EE_HOT Vec3 apply(const Vec3& v) const {
-    Vec3 r = c * v + axis.cross(v) + (k * axis.dot(v)) * axis;
-    const Vec3 nxr = n.cross(r);
-    r += s * (t * nxr + (t * t) * n.cross(nxr));
+  EE_HOT V3<R> apply(const V3<R>& v) const {
+    V3<R> r = c * v + cross(axis, v) + (k * dot(axis, v)) * axis;
+    const V3<R> nxr = cross(n, r);
+    r += s * (t * nxr + (t * t) * cross(n, nxr));
     // Both rotations are exact in exact arithmetic; one Newton step on the norm removes the
     // round-off so it cannot accumulate over millions of steps (no sqrt needed).
-    const double v2 = v.squaredNorm();
-    return v2 > 0.0 ? Vec3(r * (1.5 - 0.5 * r.squaredNorm() / v2)) : r;
+    const R v2 = squared_norm(v);
+    return select(v2 > splat(0.0, R()), r * (1.5 - 0.5 * squared_norm(r) / v2), r);
   }
 };
 
-EE_HOT FrameRotation frame_rotation(const Vec3& n_old, const Vec3& n_new, double twist_angle) {
-  FrameRotation R;
-  R.axis = n_old.cross(n_new);
-  R.c = n_old.dot(n_new);
-  R.k = 1.0 / (1.0 + std::max(R.c, -0.999999));  // contacts never turn by ~180 deg in one step
-  R.n = n_new;
-  R.t = 0.5 * twist_angle;
-  R.s = 2.0 / (1.0 + R.t * R.t);
-  return R;
+template <class R> EE_HOT FrameRotation<R> frame_rotation(const V3<R>& n_old, const V3<R>& n_new, R twist_angle) {
+  FrameRotation<R> F;
+  F.axis = cross(n_old, n_new);
+  F.c = dot(n_old, n_new);
+  F.k = 1.0 / (1.0 + lane_max(F.c, splat(-0.999999, R())));  // contacts never turn by ~180 deg in one step
+  F.n = n_new;
+  F.t = 0.5 * twist_angle;
+  F.s = 2.0 / (1.0 + F.t * F.t);
+  return F;
 }
 
 inline Vec3 carry_into_frame(const Vec3& v, const Vec3& n_old, const Vec3& n_new, double twist_angle) {
-  return frame_rotation(n_old, n_new, twist_angle).apply(v);
+  return eigen(frame_rotation(v3(n_old), v3(n_new), twist_angle).apply(v3(v)));
 }
 
 // ---- tangential slot (Eq. 3.13-3.16) -------------------------------------------------
 
-struct TangentialResult {
-  Vec3 force;               // capped F_t on body 1, N; also the new stored value
-  bool sliding;
-  double dissipated_J;      // friction work this step (trapezoidal, see below)
+template <class R> struct TangentialResult {
+  V3<R> force;              // capped F_t on body 1, N; also the new stored value
+  MaskOf<R> sliding;
+  R dissipated_J;           // friction work this step (trapezoidal, see below)
 };
 
 // carried: previous F_t carried into the current frame. slip_increment: displacement of
@@ -127,35 +130,68 @@ struct TangentialResult {
 // Dissipation 0.5 (F_old + F_new).(F_trial - F_new)/k_t is the trapezoidal work of the
 // applied forces over the step minus the change in stored energy, which is the same
 // rule the leapfrog uses for kinetic energy, so the energy balance closes.
-EE_HOT TangentialResult tangential_force(const Vec3& carried, const Vec3& slip_increment, double kt,
-                                         double mu_static, double mu_dynamic, double fn, bool was_sliding) {
-  const Vec3 trial = carried - kt * slip_increment;
-  const double trial2 = trial.squaredNorm();
-  const double limit_s = mu_static * fn, limit_d = mu_dynamic * fn;
-  const bool sliding = was_sliding ? trial2 >= limit_d * limit_d : trial2 > limit_s * limit_s;
-  if (!sliding) return {trial, false, 0.0};
-  const double mag = std::sqrt(trial2);
-  const Vec3 capped = mag > 0.0 ? Vec3(trial * (limit_d / mag)) : Vec3(Vec3::Zero());
-  return {capped, true, 0.5 * (carried + capped).dot(trial - capped) / kt};
+template <class R>
+EE_HOT TangentialResult<R> tangential_force(const V3<R>& carried, const V3<R>& slip_increment, R kt, double mu_static,
+                                            double mu_dynamic, R fn, MaskOf<R> was_sliding) {
+  const V3<R> trial = carried - kt * slip_increment;
+  const R trial2 = squared_norm(trial);
+  const R limit_s = mu_static * fn, limit_d = mu_dynamic * fn;
+  const MaskOf<R> sliding = select(was_sliding, trial2 >= limit_d * limit_d, trial2 > limit_s * limit_s);
+  TangentialResult<R> out{trial, sliding, splat(0.0, R())};
+  if (any(sliding)) {  // the cap only where some lane slides
+    const R mag = lane_sqrt(trial2);
+    const V3<R> capped = select(mag > splat(0.0, R()), trial * (limit_d / mag), zero3<R>());
+    out.force = select(sliding, capped, trial);
+    out.dissipated_J = select(sliding, 0.5 * dot(carried + capped, trial - capped) / kt, out.dissipated_J);
+  }
+  return out;
+}
+
+// The same for one contact in Eigen's vectors (the Python bindings and the unit tests).
+struct TangentialOutcome {
+  Vec3 force;
+  bool sliding;
+  double dissipated_J;
+};
+inline TangentialOutcome tangential_force(const Vec3& carried, const Vec3& slip_increment, double kt, double mu_static,
+                                          double mu_dynamic, double fn, bool was_sliding) {
+  const auto r = tangential_force(v3(carried), v3(slip_increment), kt, mu_static, mu_dynamic, fn, was_sliding);
+  return {eigen(r.force), r.sliding, r.dissipated_J};
 }
 
 // ---- rolling slot (Eq. 3.17-3.21) ----------------------------------------------------
 
-struct RollingResult {
-  Vec3 moment;              // capped M_r on body 1, N m; also the new stored value
-  bool at_limit;
-  double dissipated_J;
+template <class R> struct RollingResult {
+  V3<R> moment;             // capped M_r on body 1, N m; also the new stored value
+  MaskOf<R> at_limit;
+  R dissipated_J;
 };
 
 // rel_rotation = (omega_1 - omega_2) dt, possibly without its twisting part.
 // k_r = R_r^2 k_t; limit = mu_r R_r F_n.
-EE_HOT RollingResult rolling_moment(const Vec3& carried, const Vec3& rel_rotation, double kr, double limit_Nm) {
-  const Vec3 trial = carried - kr * rel_rotation;
-  const double trial2 = trial.squaredNorm();
-  if (trial2 <= limit_Nm * limit_Nm) return {trial, false, 0.0};
-  const double mag = std::sqrt(trial2);
-  const Vec3 capped = trial * (limit_Nm / mag);
-  return {capped, true, 0.5 * (carried + capped).dot(trial - capped) / kr};
+template <class R>
+EE_HOT RollingResult<R> rolling_moment(const V3<R>& carried, const V3<R>& rel_rotation, R kr, R limit_Nm) {
+  const V3<R> trial = carried - kr * rel_rotation;
+  const R trial2 = squared_norm(trial);
+  const MaskOf<R> at_limit = lane_not(trial2 <= limit_Nm * limit_Nm);
+  RollingResult<R> out{trial, at_limit, splat(0.0, R())};
+  if (any(at_limit)) {
+    const R mag = lane_sqrt(trial2);
+    const V3<R> capped = trial * (limit_Nm / mag);
+    out.moment = select(at_limit, capped, trial);
+    out.dissipated_J = select(at_limit, 0.5 * dot(carried + capped, trial - capped) / kr, out.dissipated_J);
+  }
+  return out;
+}
+
+struct RollingOutcome {
+  Vec3 moment;
+  bool at_limit;
+  double dissipated_J;
+};
+inline RollingOutcome rolling_moment(const Vec3& carried, const Vec3& rel_rotation, double kr, double limit_Nm) {
+  const auto r = rolling_moment(v3(carried), v3(rel_rotation), kr, limit_Nm);
+  return {eigen(r.moment), r.at_limit, r.dissipated_J};
 }
 
 }  // namespace ee

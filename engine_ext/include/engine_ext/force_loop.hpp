@@ -39,6 +39,13 @@ StepSums compute_wall_forces(Particles& P, std::vector<WallState>& walls, WallCo
                              const PeriodicCell& cell, const Material& mat, double eta, const Options& opt,
                              double dt_prev_s);
 
+// Whether this CPU runs AVX2, and whether the pair kernel uses it under `kernel_isa` ("auto",
+// "avx2", "sse2"). check_kernel_isa throws InputError for another name, or for "avx2" on a CPU
+// without it.
+bool cpu_has_avx2();
+void check_kernel_isa(const std::string& kernel_isa);
+bool kernel_uses_avx2(const std::string& kernel_isa);
+
 // (Re)sets the cached k_n, c_n of every pair from mix_pair (after a rebuild or a change of material).
 void mix_pairs(PairList& pairs, const Particles& P, const Material& mat, double eta);
 

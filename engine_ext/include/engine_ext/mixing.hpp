@@ -34,15 +34,17 @@ inline ContactConstants mix_pair(const Material& m, double eta, double radius_i_
 
 // The constants of a pair as the pair loop hands them to the kernel: the same fields, with the
 // wall-only flags fixed false at compile time (so the kernel's no-slip/no-roll branches vanish).
-struct PairConstants {
-  double kn, cn, kt, mu_static, mu_dynamic, mu_rolling;
+// In lanes (R, lanes.hpp): k_n, c_n, k_t per contact, the friction coefficients the material's.
+template <class R> struct PairConstants {
+  R kn, cn, kt;
+  double mu_static, mu_dynamic, mu_rolling;
   static constexpr bool no_slip = false, no_roll = false;
 };
 
 // The pair list caches only what varies between pairs of one material (k_n, c_n); this
 // rebuilds the rest exactly as mix_pair does (a unit test holds the two equal).
-EE_HOT PairConstants cached_pair(double kn, double cn, const Material& m) {
-  return PairConstants{kn, cn, m.stiffness_ratio * kn, m.mu_static, m.mu_dynamic, m.mu_rolling};
+template <class R> EE_HOT PairConstants<R> cached_pair(R kn, R cn, const Material& m) {
+  return PairConstants<R>{kn, cn, m.stiffness_ratio * kn, m.mu_static, m.mu_dynamic, m.mu_rolling};
 }
 
 // Particle-wall: k_n,b = E_b d with the particle's diameter (Eq. 3.9); m* = m (the wall is

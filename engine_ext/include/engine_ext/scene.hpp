@@ -1,5 +1,6 @@
 // Scene data in structure-of-arrays form: particles, material and options (walls: walls.hpp).
 #pragma once
+#include <string>
 #include <vector>
 
 #include "types.hpp"
@@ -40,6 +41,9 @@ struct Options {
   // Refuse a dt at which the explicit dashpot is unstable (see min_stable_steps_per_cycle).
   // Off only for the verification suite, which measures those limits on purpose.
   bool refuse_unstable_damping = true;
+  // Instruction set of the pair kernel's four-lane loop: "auto" (AVX2 where the CPU has it),
+  // "avx2" or "sse2" (any x86-64). Both give bitwise the same motion; AVX2 is faster.
+  std::string kernel_isa = "auto";
 };
 
 struct Particles {

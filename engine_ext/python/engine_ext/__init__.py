@@ -17,7 +17,8 @@ __version__ = "0.1.0"
 _MATERIAL_KEYS = ("density_kg_m3", "young_Pa", "restitution", "stiffness_ratio", "mu_static",
                   "mu_dynamic", "mu_rolling", "damping_ratio_override")
 _OPTION_KEYS = ("rolling", "twisting", "energy", "gravity_m_per_s2", "local_damping",
-                "skin_fraction", "max_overlap_ratio", "threads", "refuse_unstable_damping", "reorder")
+                "skin_fraction", "max_overlap_ratio", "threads", "refuse_unstable_damping", "reorder",
+                "kernel_isa")
 
 
 def _fill(obj, keys, kwargs, what):
