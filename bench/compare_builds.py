@@ -2,7 +2,7 @@
 
     /usr/bin/python3 -m bench.compare_builds OLD_BUILD_PYTHON_DIR [NEW_BUILD_PYTHON_DIR]
         [--steps N] [--repeat K] [--threads T] [--tiles 4,4,2] [--reorder] [--json PATH]
-        [--kernel-isa-old auto|avx2|sse2] [--kernel-isa-new auto|avx2|sse2]
+        [--kernel-isa-old auto|sse2|avx2|avx512] [--kernel-isa-new auto|sse2|avx2|avx512]
 
 Each build is a folder holding the engine_ext package (e.g. build/python of a checkout of an
 older commit). Both run the bench's case (the 2000-sphere K0 specimen of `/usr/bin/python3 -m bench`,
@@ -67,9 +67,9 @@ def main(argv=None):
     ap.add_argument("--tiles", default="1,1,1",
                     help="periodic replicas of the specimen along x,y,z (4,4,2: 64,000 particles)")
     ap.add_argument("--reorder", action="store_true", help="particles in spatial order (as the bench runs)")
-    ap.add_argument("--kernel-isa-old", default=None, choices=("auto", "avx2", "sse2"),
+    ap.add_argument("--kernel-isa-old", default=None, choices=("auto", "sse2", "avx2", "avx512"),
                     help="the old build's pair-kernel instruction set (builds with the four-lane kernel only)")
-    ap.add_argument("--kernel-isa-new", default=None, choices=("auto", "avx2", "sse2"),
+    ap.add_argument("--kernel-isa-new", default=None, choices=("auto", "sse2", "avx2", "avx512"),
                     help="the same for the new build (OLD and NEW may be one build: compares the two)")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     ap.add_argument("--pack", default=None, help=argparse.SUPPRESS)

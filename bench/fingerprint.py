@@ -76,7 +76,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m bench.fingerprint", description=__doc__.split("\n\n")[0])
     ap.add_argument("out", help="where the fingerprints go (JSON)")
     ap.add_argument("--against", default=None, help="fingerprints of another build to compare with")
-    ap.add_argument("--kernel-isa", default=None, choices=("auto", "avx2", "sse2"),
+    ap.add_argument("--kernel-isa", default=None, choices=("auto", "sse2", "avx2", "avx512"),
                     help="the pair kernel's instruction set in every case (builds from issue 13's lanes on)")
     a = ap.parse_args(argv)
     from bench.__main__ import specimen

@@ -284,15 +284,16 @@ def test_parallel_regions_really_get_two_threads():
         ee._core.openmp_team_size(0)
 
 
-@pytest.mark.skipif(not ee._core.cpu_has_avx2, reason="this CPU has no AVX2: the four-lane pair loop cannot run")
-def test_four_lane_avx2_pair_loop_is_bitwise_the_one_contact_loop(dense500):
-    """The AVX2 pair loop (four contacts per lane group) and the one-contact loop give bitwise the
-    same positions, spins, forces, contact states and stress after 2000 steps of CV shear at 5 %
-    strain, with rolling and twisting on, rolling off and twisting off; the runs slide (> 10 % of
-    the contacts) and reach the rolling limit (> 10 %), so both capped branches are exercised."""
+@pytest.mark.skipif(len(ee._core.kernel_isas) < 2, reason="this CPU runs no lane kernel (no AVX2): one path only")
+def test_lane_pair_loops_are_bitwise_the_one_contact_loop(dense500):
+    """The lane pair loops (AVX2: four contacts per lane group; AVX-512: eight, where the CPU has
+    them) give bitwise the same positions, spins, forces, contact states and stress as the
+    one-contact loop (sse2) after 2000 steps of CV shear at 5 % strain, with rolling and twisting
+    on, rolling off and twisting off. The runs slide (> 10 % of the contacts) and reach the
+    rolling limit (> 10 %), so both capped branches are exercised."""
     for kw in ({}, dict(rolling=False), dict(twisting=False)):
-        runs = []
-        for isa in ("avx2", "sse2"):
+        runs = {}
+        for isa in ee._core.kernel_isas:
             sim = _sim(dense500, kernel_isa=isa, **kw)
             sim.set_strain_path(ee.strain_path(frequency_hz=50.0, ramp_cycles=0.0, gxy=0.05))
             sim.run(2000)
@@ -301,21 +302,25 @@ def test_four_lane_avx2_pair_loop_is_bitwise_the_one_contact_loop(dense500):
             if kw.get("rolling", True):
                 assert st["rolling_limit_fraction"] > 0.1
             c = sim.contacts()
-            runs.append([sim.positions_m, sim.get_state()["spins_rad_per_s"], sim.forces_N, sim.stress_Pa(),
-                         c["tangential_force_on_i_N"], c["rolling_moment_on_i_Nm"], c["sliding"]])
-        for a, b in zip(*runs):
-            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+            runs[isa] = [sim.positions_m, sim.get_state()["spins_rad_per_s"], sim.forces_N, sim.stress_Pa(),
+                         c["tangential_force_on_i_N"], c["rolling_moment_on_i_Nm"], c["sliding"]]
+        for isa in ee._core.kernel_isas[1:]:
+            for a, b in zip(runs["sse2"], runs[isa]):
+                np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=f"{isa} against sse2, {kw}")
 
 
 def test_kernel_isa_is_checked():
-    """An unknown kernel_isa, or avx2 on a CPU without it, is refused with one line naming it."""
+    """An unknown kernel_isa, or one this CPU lacks, is refused with one line naming it; auto is
+    the fastest the CPU runs."""
     p = dict(positions_m=np.zeros((1, 3)), radii_m=np.array([1e-3]), cell_H_m=np.eye(3) * 0.01)
-    with pytest.raises(ValueError, match="kernel_isa = 'avx512' is out of range: one of auto, avx2, sse2"):
-        _sim(p, kernel_isa="avx512")
+    with pytest.raises(ValueError, match="kernel_isa = 'neon' is out of range: one of auto, sse2, avx2, avx512"):
+        _sim(p, kernel_isa="neon")
     sim = _sim(p, kernel_isa="sse2")
-    if not ee._core.cpu_has_avx2:
-        with pytest.raises(ValueError, match="kernel_isa = 'avx2': this CPU has no AVX2"):
-            _sim(p, kernel_isa="avx2")
+    for isa in ("avx2", "avx512"):
+        if isa not in ee._core.kernel_isas:
+            with pytest.raises(ValueError, match=f"kernel_isa = '{isa}': this CPU runs only"):
+                _sim(p, kernel_isa=isa)
+    assert ee._core.kernel_isa_used("auto") == ee._core.kernel_isas[-1]
     bad = sim.options
     bad.kernel_isa = "fast"
     with pytest.raises(ValueError, match="kernel_isa"):

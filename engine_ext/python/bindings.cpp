@@ -200,7 +200,10 @@ PYBIND11_MODULE(_core, m) {
 #else
   m.attr("compiler") = "unknown";
 #endif
-  m.attr("cpu_has_avx2") = cpu_has_avx2();  // the pair kernel's four-lane loop uses it under kernel_isa "auto"
+  // The pair loop's instruction sets this CPU runs (slowest first), and the one a kernel_isa means.
+  m.attr("kernel_isas") = kernel_isas_available();
+  m.def("kernel_isa_used", [](const std::string& name) { return std::string(kernel_isa_name(kernel_isa_of(name))); },
+        py::arg("kernel_isa") = "auto");
   // A build whose OpenMP pragmas were not compiled (clang++ -fopenmp=libgomp does that, silently)
   // runs every thread count on one thread and still passes the thread-count bitwise tests; this
   // lets a test see the team a parallel region of this module really gets.
@@ -379,7 +382,7 @@ PYBIND11_MODULE(_core, m) {
       .def_property("options", [](const Simulation& s) { return s.options; },
                     [](Simulation& s, const Options& o) {
                       require(o.threads >= 1, "threads", o.threads, "[1, 256]");
-                      check_kernel_isa(o.kernel_isa);
+                      kernel_isa_of(o.kernel_isa);  // checks it
                       s.options = o;
                     })
       .def("set_velocity_gradient", &Simulation::set_velocity_gradient, py::arg("L_per_s"))

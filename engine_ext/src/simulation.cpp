@@ -41,7 +41,7 @@ Simulation::Simulation(const std::vector<Vec3>& x, const std::vector<double>& ra
   require(opt.local_damping >= 0 && opt.local_damping < 1, "local_damping", opt.local_damping, "[0, 1)");
   require(opt.max_overlap_ratio > 0 && opt.max_overlap_ratio < 1, "max_overlap_ratio", opt.max_overlap_ratio, "(0, 1)");
   require(opt.gravity_m_per_s2.allFinite(), "gravity_m_per_s2", 0, "finite");
-  check_kernel_isa(opt.kernel_isa);
+  kernel_isa_of(opt.kernel_isa);  // checks it
   const size_t n = radii.size();
   P.radius_m = radii;
   P.x = x;

@@ -4,6 +4,7 @@
 // per particle in a fixed order; the wall loop runs serially in its list's order. So results
 // are bitwise the same for any thread count.
 #pragma once
+#include <string>
 #include <vector>
 
 #include "cell_kinematics.hpp"
@@ -39,12 +40,14 @@ StepSums compute_wall_forces(Particles& P, std::vector<WallState>& walls, WallCo
                              const PeriodicCell& cell, const Material& mat, double eta, const Options& opt,
                              double dt_prev_s);
 
-// Whether this CPU runs AVX2, and whether the pair kernel uses it under `kernel_isa` ("auto",
-// "avx2", "sse2"). check_kernel_isa throws InputError for another name, or for "avx2" on a CPU
-// without it.
-bool cpu_has_avx2();
-void check_kernel_isa(const std::string& kernel_isa);
-bool kernel_uses_avx2(const std::string& kernel_isa);
+// The pair loop's instruction set (Options::kernel_isa). sse2: one contact at a time (any
+// x86-64); avx2: four contacts per lane group; avx512: eight. Bitwise the same motion on all.
+enum class KernelIsa { sse2, avx2, avx512 };
+// "auto" is the fastest this CPU runs. Throws InputError for another name, or for a set the CPU
+// lacks.
+KernelIsa kernel_isa_of(const std::string& kernel_isa);
+const char* kernel_isa_name(KernelIsa isa);
+std::vector<std::string> kernel_isas_available();  // on this CPU, slowest first
 
 // (Re)sets the cached k_n, c_n of every pair from mix_pair (after a rebuild or a change of material).
 void mix_pairs(PairList& pairs, const Particles& P, const Material& mat, double eta);

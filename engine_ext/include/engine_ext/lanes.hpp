@@ -20,6 +20,8 @@ namespace ee {
 // compiler emits SSE2 pairs on generic x86-64, and one AVX register where the target has it.
 typedef double Pack4 __attribute__((vector_size(32)));
 typedef long Mask4 __attribute__((vector_size(32)));
+typedef double Pack8 __attribute__((vector_size(64)));
+typedef long Mask8 __attribute__((vector_size(64)));
 
 template <class R> struct LaneTraits;
 template <> struct LaneTraits<double> {
@@ -29,6 +31,10 @@ template <> struct LaneTraits<double> {
 template <> struct LaneTraits<Pack4> {
   using Mask = Mask4;
   static constexpr int width = 4;
+};
+template <> struct LaneTraits<Pack8> {
+  using Mask = Mask8;
+  static constexpr int width = 8;
 };
 template <class R> using MaskOf = typename LaneTraits<R>::Mask;
 
@@ -55,6 +61,22 @@ EE_HOT bool all(Mask4 m) { return (m[0] & m[1] & m[2] & m[3]) != 0; }
 EE_HOT Mask4 lane_not(Mask4 m) { return ~m; }
 EE_HOT Pack4 lane_sqrt(Pack4 a) {  // correctly rounded per lane, as std::sqrt
   return Pack4{std::sqrt(a[0]), std::sqrt(a[1]), std::sqrt(a[2]), std::sqrt(a[3])};
+}
+
+// ---- eight lanes ------------------------------------------------------------------------------
+EE_HOT Pack8 splat(double v, Pack8) { return Pack8{v, v, v, v, v, v, v, v}; }
+EE_HOT Mask8 splat_mask(bool v, Pack8) {
+  const long b = v ? -1 : 0;
+  return Mask8{b, b, b, b, b, b, b, b};
+}
+EE_HOT Pack8 select(Mask8 m, Pack8 a, Pack8 b) { return m ? a : b; }
+EE_HOT Mask8 select(Mask8 m, Mask8 a, Mask8 b) { return m ? a : b; }
+EE_HOT bool any(Mask8 m) { return (m[0] | m[1] | m[2] | m[3] | m[4] | m[5] | m[6] | m[7]) != 0; }
+EE_HOT bool all(Mask8 m) { return (m[0] & m[1] & m[2] & m[3] & m[4] & m[5] & m[6] & m[7]) != 0; }
+EE_HOT Mask8 lane_not(Mask8 m) { return ~m; }
+EE_HOT Pack8 lane_sqrt(Pack8 a) {
+  return Pack8{std::sqrt(a[0]), std::sqrt(a[1]), std::sqrt(a[2]), std::sqrt(a[3]),
+               std::sqrt(a[4]), std::sqrt(a[5]), std::sqrt(a[6]), std::sqrt(a[7])};
 }
 
 // std::max(a, b) is (a < b) ? b : a, std::min(a, b) is (b < a) ? b : a: the same rule per lane.

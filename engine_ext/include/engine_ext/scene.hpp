@@ -41,8 +41,9 @@ struct Options {
   // Refuse a dt at which the explicit dashpot is unstable (see min_stable_steps_per_cycle).
   // Off only for the verification suite, which measures those limits on purpose.
   bool refuse_unstable_damping = true;
-  // Instruction set of the pair kernel's four-lane loop: "auto" (AVX2 where the CPU has it),
-  // "avx2" or "sse2" (any x86-64). Both give bitwise the same motion; AVX2 is faster.
+  // Instruction set of the pair loop: "auto" (the fastest this CPU runs), "sse2" (any x86-64:
+  // one contact at a time), "avx2" (four contacts per lane group), "avx512" (eight). All give
+  // bitwise the same motion (force_loop.hpp: KernelIsa).
   std::string kernel_isa = "auto";
 };
 
