@@ -21,6 +21,7 @@ import json
 import os
 import platform
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -90,14 +91,32 @@ def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reo
                 kernel_isa=getattr(sim.options, "kernel_isa", "n/a"))
 
 
-def process_jobs(pack_path, steps, copies, reorder=True):
-    """`copies` 1-thread engine_ext jobs started together in separate processes (the
-    process-per-job design); returns each one's particle-steps/s."""
+def process_jobs(pack_path, steps, cpus, reorder=True):
+    """1-thread engine_ext jobs started together in separate processes, one pinned to each CPU of
+    `cpus` (the process-per-job design); returns each one's particle-steps/s."""
     cmd = [sys.executable, "-m", "bench.ext_job", str(pack_path), str(steps), "1", "1" if reorder else "0"]
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, cwd=ROOT, env=env) for _ in range(copies)]
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, cwd=ROOT, env=env,
+                              preexec_fn=(lambda c=c: os.sched_setaffinity(0, {c})) if c is not None else None)
+             for c in cpus]
     out = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
     return [o["pps"] for o in out]
+
+
+def job_cpus():
+    """Two CPUs to pin the jobs to (None, None: unpinned where there are fewer)."""
+    have = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
+    return (have[0], have[1]) if len(have) >= 2 else (None, None)
+
+
+def process_design_repeat(pack_path, steps):
+    """One job alone on each of two CPUs, then one on each at once. The cores of a shared machine
+    are not equally fast (another tenant takes one, then the other), so the speedup of a repeat is
+    the pair's sum over the mean of the two lone runs on the same CPUs."""
+    c0, c1 = job_cpus()
+    alone = [process_jobs(pack_path, steps, [c0])[0], process_jobs(pack_path, steps, [c1])[0]]
+    together = process_jobs(pack_path, steps, [c0, c1])
+    return dict(alone=alone, together=together, speedup=sum(together) / (0.5 * sum(alone)))
 
 
 def yade_run(pack_path, steps, threads, dt_s):
@@ -119,7 +138,9 @@ def machine():
     except OSError:
         pass
     return dict(cpu=model, cores=os.cpu_count(), python=platform.python_version(), platform=platform.platform(),
-                compiler=getattr(ee._core, "compiler", "unknown"))
+                compiler=getattr(ee._core, "compiler", "unknown"),
+                kernel_isas=list(getattr(ee._core, "kernel_isas", ["sse2"])),
+                kernel_isa_auto=ee._core.kernel_isa_used() if hasattr(ee._core, "kernel_isa_used") else "sse2")
 
 
 def median(runs):
@@ -146,23 +167,28 @@ def main(argv=None):
     # This shared machine is noisy: 1- and 2-thread runs alternate `repeat` times and the
     # medians are reported, with every value kept in the JSON.
     print(f"[bench] engine_ext, rolling on, 1 and 2 threads, {a.repeat} alternating repeats ...", flush=True)
-    runs1, runs2, runs_off, runs_plain, jobs1, jobs2 = [], [], [], [], [], []
+    runs1, runs2, runs_off, runs_plain, runs_sse2, jobs = [], [], [], [], [], []
     for _ in range(a.repeat):  # every variant once per repeat, so that the noise falls on all alike
         runs1.append(engine_run(x, r, H, steps, 1))
         runs2.append(engine_run(x, r, H, steps, 2))
         runs_off.append(engine_run(x, r, H, steps, 1, rolling=False))
         runs_plain.append(engine_run(x, r, H, steps, 1, reorder=False))
-        jobs1.append(process_jobs(pack_path, steps, 1)[0])  # the process-per-job design: 1 job, then 2 at once
-        jobs2.append(sum(process_jobs(pack_path, steps, 2)))
+        runs_sse2.append(engine_run(x, r, H, steps, 1, kernel_isa="sse2"))  # what a CPU without AVX2 runs
+        jobs.append(process_design_repeat(pack_path, steps))  # the process-per-job design
     e1, e2, e1_off, e1_noreorder = median(runs1), median(runs2), median(runs_off), median(runs_plain)
+    e1_sse2 = median(runs_sse2)
     out.update(ext_pps_1t=e1["pps"], ext_pps_2t=e2["pps"], ext_pps_1t_rolling_off=e1_off["pps"],
-               ext_pps_1t_no_reorder=e1_noreorder["pps"],
+               ext_pps_1t_no_reorder=e1_noreorder["pps"], ext_pps_1t_sse2=e1_sse2["pps"],
+               ext_pps_1t_sse2_all=[q["pps"] for q in runs_sse2], lanes_gain=e1["pps"] / e1_sse2["pps"],
                ext_bytes_per_particle=e1["bytes_per_particle"], ext_ns_per_contact_step=e1["ns_per_contact_step"],
                dt_s=e1["dt_s"], ext_run_1t=e1, ext_run_2t=e2,
                ext_pps_1t_all=[q["pps"] for q in runs1], ext_pps_2t_all=[q["pps"] for q in runs2],
-               ext_jobs_pps_1_all=jobs1, ext_jobs_pps_2_all=jobs2,
-               ext_jobs_pps_1=sorted(jobs1)[len(jobs1) // 2], ext_jobs_pps_2=sorted(jobs2)[len(jobs2) // 2])
-    out["jobs_speedup_ext"] = out["ext_jobs_pps_2"] / out["ext_jobs_pps_1"]
+               ext_jobs=jobs, ext_jobs_pps_1_all=[q for j in jobs for q in j["alone"]],
+               ext_jobs_pps_2_all=[sum(j["together"]) for j in jobs], jobs_cpus=list(job_cpus()),
+               jobs_speedup_all=[j["speedup"] for j in jobs])
+    out["ext_jobs_pps_1"] = statistics.median(out["ext_jobs_pps_1_all"])
+    out["ext_jobs_pps_2"] = statistics.median(out["ext_jobs_pps_2_all"])
+    out["jobs_speedup_ext"] = statistics.median(out["jobs_speedup_all"])
     if not a.no_yade:
         print("[bench] YADE CohFrictMat, 1 and 2 threads ...", flush=True)
         y1 = yade_run(pack_path, 1000 if a.quick else a.yade_steps, 1, e1["dt_s"])
@@ -180,6 +206,7 @@ def main(argv=None):
     out["rolling_cost_ratio"] = e1_off["pps"] / e1["pps"]
     out["reorder_gain_2k"] = e1["pps"] / e1_noreorder["pps"]
     out.update(scaling_runs(pack, steps, e1["dt_s"], a.quick))
+    out.update(thesis_size_threads(pack, steps, e1["dt_s"], 1 if a.quick else a.repeat))
     out.update(reference_path_estimate(out))
     out["peak_rss_kB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     Path(a.json).parent.mkdir(parents=True, exist_ok=True)
@@ -250,6 +277,22 @@ def scaling_runs(pack, steps, dt_s, quick, passes=3):
                 largest_n=len(rs), largest_pps_no_reorder=plain["pps"])
 
 
+def thesis_size_threads(pack, steps, dt_s, repeat):
+    """1 and 2 threads, alternating `repeat` times, on the 8 replicas of the specimen (16,000
+    particles, the thesis's size): at 2000 particles the two threads' halves of the Morton order
+    share about 16 % of the particles across their boundary, at 16,000 half as many."""
+    xs, rs, Hs = tiled(pack, (2, 2, 2))
+    n_steps = max(500, int(steps * 2000 / len(rs)))
+    one, two = [], []
+    for _ in range(repeat):
+        one.append(engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s)["pps"])
+        two.append(engine_run(xs, rs, Hs, n_steps, 2, dt_s=dt_s)["pps"])
+    m1, m2 = statistics.median(one), statistics.median(two)
+    print(f"[bench] N = {len(rs)}: 1 thread {m1/1e6:.2f} M, 2 threads {m2/1e6:.2f} M particle-steps/s", flush=True)
+    return dict(threads_n=len(rs), ext_pps_1t_16k=m1, ext_pps_2t_16k=m2, ext_pps_1t_16k_all=one, ext_pps_2t_16k_all=two,
+                thread_speedup_16k=m2 / m1)
+
+
 # The thesis's campaign-1 specimen and programme (campaigns.md): 16,672 particles, 5 Hz, ~70 cycles.
 REFERENCE_PATH = dict(n=16672, frequency_hz=5.0, cycles=70)
 
@@ -261,8 +304,11 @@ def reference_path_estimate(o):
     near = min(o["scaling"], key=lambda s: abs(s["n"] - ref["n"]))
     steps = ref["cycles"] / (ref["frequency_hz"] * o["dt_s"])
     wall_s = ref["n"] * steps / near["pps"]
-    return dict(reference_path_steps=steps, reference_path_pps=near["pps"], reference_path_pps_at_n=near["n"],
-                reference_path_wall_h=wall_s / 3600.0)
+    out = dict(reference_path_steps=steps, reference_path_pps=near["pps"], reference_path_pps_at_n=near["n"],
+               reference_path_wall_h=wall_s / 3600.0)
+    if "ext_pps_2t_16k" in o:  # one path on both cores, at the measured 2-thread throughput of that size
+        out["reference_path_wall_h_2t"] = ref["n"] * steps / o["ext_pps_2t_16k"] / 3600.0
+    return out
 
 
 if __name__ == "__main__":

@@ -10,6 +10,10 @@ def _all(vals):
     return ", ".join(f"{v / 1e6:.2f}" for v in vals)
 
 
+def _all_x(vals):
+    return ", ".join(f"{v:.2f}x" for v in vals)
+
+
 def _target(ok):
     return "met" if ok else "**not met**"
 
@@ -30,14 +34,18 @@ def write_results(o, a, path):
         f"gamma_xy = {o['gamma0']*100:.0f} % sin(2 pi {o['frequency_hz']:.0f} Hz t), dt = {o['dt_s']:.4e} s "
         f"(Eq. 3.23, N = 15) on every engine, {o['steps']} timed steps after 200 of warm-up.", "",
         "| engine | cores | particle-steps/s |", "|---|---|---|",
-        f"| engine_ext (thesis law, rolling and twisting, reordered) | 1 thread | {_m(o['ext_pps_1t'])} "
+        f"| engine_ext (thesis law, rolling and twisting, reordered; pair loop {o['machine'].get('kernel_isa_auto', 'sse2')}) "
+        f"| 1 thread | {_m(o['ext_pps_1t'])} "
         f"(median; all: {_all(o['ext_pps_1t_all'])}) |",
         f"| engine_ext | 2 threads, one process | {_m(o['ext_pps_2t'])} (median; all: {_all(o['ext_pps_2t_all'])}) |",
-        f"| engine_ext | 1 process of 1 thread | {_m(o['ext_jobs_pps_1'])} (all: {_all(o['ext_jobs_pps_1_all'])}) |",
-        f"| engine_ext | 2 processes of 1 thread, side by side (sum) | {_m(o['ext_jobs_pps_2'])} "
+        f"| engine_ext | 1 process of 1 thread, pinned to one CPU | {_m(o['ext_jobs_pps_1'])} "
+        f"(all, CPU {o.get('jobs_cpus', ['?', '?'])[0]} then {o.get('jobs_cpus', ['?', '?'])[1]}: {_all(o['ext_jobs_pps_1_all'])}) |",
+        f"| engine_ext | 2 processes of 1 thread, one per CPU, side by side (sum) | {_m(o['ext_jobs_pps_2'])} "
         f"(all: {_all(o['ext_jobs_pps_2_all'])}) |",
         f"| engine_ext, rolling slot off | 1 thread | {_m(o['ext_pps_1t_rolling_off'])} (median) |",
         f"| engine_ext, creation order (no reordering) | 1 thread | {_m(o['ext_pps_1t_no_reorder'])} (median) |",
+        f"| engine_ext, kernel_isa sse2 (one contact at a time: any x86-64) | 1 thread | {_m(o.get('ext_pps_1t_sse2'))} "
+        f"(median; all: {_all(o.get('ext_pps_1t_sse2_all', []))}) |",
         f"| LAMMPS (Debian 20220106) pair_style granular | 1 MPI rank | {_m(o.get('lammps_pps_1t'))} |",
         f"| LAMMPS pair_style granular | 2 MPI ranks | {_m(o.get('lammps_pps_2t'))} |",
         f"| LIGGGHTS 3.8 pair_style gran | 1 MPI rank | {_m(o.get('liggghts_pps_1t'))} |",
@@ -59,20 +67,30 @@ def write_results(o, a, path):
     ts, js = o["thread_speedup_ext"], o["jobs_speedup_ext"]
     lines += [
         f"- Two threads in one process / one thread (medians): **{ts:.2f}x** (target >= 1.7x: {_target(ts >= 1.7)}).",
+        f"- Two threads / one at N = {o.get('threads_n', 16000)}, the thesis's size (medians of "
+        f"{len(o.get('ext_pps_1t_16k_all', []))} runs each, alternating: 1 thread {_all(o.get('ext_pps_1t_16k_all', []))}, "
+        f"2 threads {_all(o.get('ext_pps_2t_16k_all', []))} M): **{o.get('thread_speedup_16k', float('nan')):.2f}x** "
+        f"(target >= 1.7x: {_target(o.get('thread_speedup_16k', 0) >= 1.7)}).",
         f"- Two 1-thread processes side by side / one alone (the process-per-job design of the campaign tables, "
-        f"yade-batch `-j 2`): **{js:.2f}x** (target >= 1.9x: {_target(js >= 1.9)}).",
+        f"yade-batch `-j 2`; per repeat, the pair's sum over the mean of one job alone on each of the same two "
+        f"CPUs, as the cores of a shared machine are not equally fast; median of "
+        f"{_all_x(o.get('jobs_speedup_all', []))}): **{js:.2f}x** (target >= 1.9x: {_target(js >= 1.9)}).",
         f"- Memory: **{o['ext_bytes_per_particle']:.0f} bytes per particle** (target <= 600: "
         f"{_target(o['ext_bytes_per_particle'] <= 600)}).",
         f"- Cost against N (1 thread, reordered, periodic replicas {o['scaling'][0]['n']} ... {o['largest_n']}, "
         f"fastest of {o.get('scaling_passes', 1)} passes per size): "
         f"exponent **{o['scaling_exponent']:.3f}** (target 1.00 +- 0.05: {_target(abs(o['scaling_exponent'] - 1) <= 0.05)}).",
+        f"- Lane pair loop ({o['machine'].get('kernel_isa_auto', 'sse2')}) / one contact at a time (sse2), 1 thread "
+        f"(medians): {o.get('lanes_gain', float('nan')):.2f}x; the motion is bitwise the same (bench.fingerprint).",
         f"- Reordering: {o['reorder_gain_2k']:.2f}x at {o['n_particles']} particles (medians), "
         f"{o['reorder_gain_largest']:.2f}x at {o['largest_n']} (single runs, 1 thread, against creation order).",
         f"- Time per force-carrying contact and step (1 thread): **{o['ext_ns_per_contact_step']:.0f} ns**.",
         f"- One reference campaign-1 path (16,672 particles, 5 Hz, 70 cycles = {o['reference_path_steps']/1e6:.0f} M "
         f"steps at this dt), at the measured {o['reference_path_pps']/1e6:.2f} M particle-steps/s "
         f"(N = {o['reference_path_pps_at_n']}, 1 thread): **{o['reference_path_wall_h']:.0f} h** per path "
-        "and core; with one path per core, two paths in that time.", "",
+        "and core; with one path per core, two paths in that time"
+        + (f"; one path on both cores (2 threads, N = {o.get('threads_n')}): {o['reference_path_wall_h_2t']:.0f} h."
+           if "reference_path_wall_h_2t" in o else "."), "",
         "## Cost against N", "",
         "| N | M particle-steps/s (fastest pass) | all passes | ns per contact-step | bytes/particle |",
         "|---|---|---|---|---|"]

@@ -194,7 +194,8 @@ template void lane_chunk<true, true>(KernelIsa, const Particles&, PairList&, con
 std::vector<std::string> kernel_isas_available() {
   std::vector<std::string> out{"sse2"};
 #if EE_HAVE_LANE_KERNELS
-  static const bool avx2 = __builtin_cpu_supports("avx2");
+  static const bool init = (__builtin_cpu_init(), true);  // may run before libgcc's own constructor
+  static const bool avx2 = init && __builtin_cpu_supports("avx2");
   static const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq") &&
                              __builtin_cpu_supports("avx512vl");
   if (avx2) out.push_back("avx2");
