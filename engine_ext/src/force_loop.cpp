@@ -52,22 +52,11 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
                            double dt, double max_overlap_ratio, long begin, long end, StepSums& sums) {
   const Material mat = material;  // a local copy: the loop's stores cannot alias it, so it stays in registers
   const double overlap_watch = 0.5 * 2.0 * max_overlap_ratio;  // half the stop limit, times d/r
-  const Mat3& H = cell.H();
   const Affine aff(cell);
   const double inv_dt = 1.0 / dt;
-  const long n_pairs = static_cast<long>(pairs.size());
-  const bool prefetch = pairs.size() >= kPrefetchFromPairs;
-  for (long p = begin; p < end; ++p) {
-    if (prefetch) prefetch_ahead(P, pairs, p, n_pairs);
-    const int i = pairs.i[p], j = pairs.j[p];
-    const Vec3 l = branch_vector(P, pairs, H, p);
-    const double ri = P.radius_m[i], rj = P.radius_m[j];
+  walk_pairs<ROLLING, ENERGY>(P, pairs, cell, mat, aff, dt, begin, end, sums, [&](long p, int i, int j, const Vec3& l,
+                                                                               double ri, double rj, double d2) {
     const double rsum = ri + rj;
-    const double d2 = l.squaredNorm();
-    if (d2 >= rsum * rsum) {  // not touching
-      end_pair<ROLLING, ENERGY>(P, pairs, mat, aff, dt, p, l, d2, sums);
-      continue;
-    }
     ContactHistory& h = pairs.history[p];
     const Vec3 f_prev = pairs.result[p].force_on_i;
     const PairConstants<double> c = cached_pair(pairs.kn[p], pairs.cn[p], mat);
@@ -88,7 +77,7 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
     out.force_on_i = r.force1;
     out.torque_on_i = r.torque1;
     out.torque_on_j = r.torque2;
-  }
+  });
 }
 
 template <bool ROLLING, bool TWIST, bool ENERGY>

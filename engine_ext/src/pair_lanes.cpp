@@ -99,24 +99,12 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
                       double dt, double max_overlap_ratio, long begin, long end, StepSums& sums) {
   const Material mat = material;
   const double overlap_watch = 0.5 * 2.0 * max_overlap_ratio;
-  const Mat3& H = cell.H();
   const Affine aff(cell);
   const double inv_dt = 1.0 / dt;
-  const long n_pairs = static_cast<long>(pairs.size());
-  const bool prefetch = pairs.size() >= kPrefetchFromPairs;
   Batch b;
   int count = 0;
-  for (long p = begin; p < end; ++p) {
-    if (prefetch) prefetch_ahead(P, pairs, p, n_pairs);
-    const int i = pairs.i[p], j = pairs.j[p];
-    const Vec3 l = branch_vector(P, pairs, H, p);
-    const double ri = P.radius_m[i], rj = P.radius_m[j];
-    const double rsum = ri + rj;
-    const double d2 = l.squaredNorm();
-    if (d2 >= rsum * rsum) {
-      end_pair<ROLLING, false>(P, pairs, mat, aff, dt, p, l, d2, sums);
-      continue;
-    }
+  walk_pairs<ROLLING, false>(P, pairs, cell, mat, aff, dt, begin, end, sums, [&](long p, int i, int j, const Vec3& l,
+                                                                              double ri, double rj, double) {
     const ContactHistory& h = pairs.history[p];
     b.pair[count] = p;
     b.set3(Batch::LX, count, l);
@@ -136,7 +124,7 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
       evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums);
       count = 0;
     }
-  }
+  });
   if (count > 0) evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums);
 }
 

@@ -111,6 +111,29 @@ inline void end_pair(const Particles& P, PairList& pairs, const Material& mat, c
   pairs.result[p] = PairList::Result();
 }
 
+// The walk both pair loops take over the pairs [begin, end), in order: a pair that does not
+// touch is closed (end_pair); a touching one goes to touch(p, i, j, l, ri, rj, d2), with l its
+// branch vector now and d2 = |l|^2.
+template <bool ROLLING, bool ENERGY, class Touch>
+EE_HOT void walk_pairs(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
+                       const Affine& aff, double dt, long begin, long end, StepSums& sums, Touch&& touch) {
+  const Mat3& H = cell.H();
+  const long n_pairs = static_cast<long>(pairs.size());
+  const bool prefetch = pairs.size() >= kPrefetchFromPairs;
+  for (long p = begin; p < end; ++p) {
+    if (prefetch) prefetch_ahead(P, pairs, p, n_pairs);
+    const int i = pairs.i[p], j = pairs.j[p];
+    const Vec3 l = branch_vector(P, pairs, H, p);
+    const double ri = P.radius_m[i], rj = P.radius_m[j];
+    const double d2 = l.squaredNorm();
+    if (d2 >= (ri + rj) * (ri + rj)) {  // not touching
+      end_pair<ROLLING, ENERGY>(P, pairs, mat, aff, dt, p, l, d2, sums);
+      continue;
+    }
+    touch(p, i, j, l, ri, rj, d2);
+  }
+}
+
 // The stress and overlap watch of one touching pair, in pair order (the sums are order-exact).
 inline void add_pair_sums(StepSums& sums, const Vec3& force1, const Vec3& l, double s, double ri, double rj,
                           double overlap_watch, long p) {
