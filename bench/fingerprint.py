@@ -10,7 +10,7 @@ gamma_xy = 5 % at 50 Hz for 3000 steps and hashes (SHA-256, first 16 hex digits)
 velocities, spins, forces, torques (in the user's particle order), the stress, the contacts and,
 with energy on, the energy totals; it also resumes from a checkpoint taken at step 1500 and
 hashes the result. Cases: default law (1 and 2 threads); energy on (1 and 2 threads); particles
-reordered (2 threads; energy on and off); rolling off (energy on and off); twisting off. Equal
+reordered (1 and 2 threads; energy on and off); rolling off (energy on and off); twisting off. Equal
 hashes: the same motion to the last bit.
 """
 from __future__ import annotations
@@ -29,7 +29,7 @@ from engine_ext import state_io
 CASES = [("base", {}, 1), ("energy", dict(energy=True), 1), ("energy_t2", dict(energy=True), 2),
          ("reorder_e", dict(energy=True, reorder=True), 2), ("noroll", dict(rolling=False, energy=True), 1),
          ("notwist", dict(twisting=False), 1), ("base_t2", {}, 2), ("reorder", dict(reorder=True), 2),
-         ("noroll_noenergy", dict(rolling=False), 1)]
+         ("noroll_noenergy", dict(rolling=False), 1), ("reorder_t1", dict(reorder=True), 1)]
 
 
 def _h(a):

@@ -329,8 +329,9 @@ def test_kernel_isa_is_checked():
 
 
 def test_threads_and_resume_are_bitwise_reproducible(dense500):
-    """1 and 2 threads give bitwise-identical states (fixed-order reductions), and a run resumed
-    from get_state() repeats the uninterrupted run bit for bit."""
+    """1 and 2 threads give bitwise-identical states (fixed-order reductions; one thread adds the
+    forces in the pair loop, two gather them), and a run resumed from get_state() repeats the
+    uninterrupted run bit for bit."""
     def run(threads, split):
         sim = _sim(dense500, threads=threads)
         sim.set_strain_path(ee.strain_path(frequency_hz=20.0, ramp_cycles=0.0, gxy=0.01))

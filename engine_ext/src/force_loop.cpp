@@ -49,7 +49,8 @@ constexpr int kGatherAhead = 64;
 // else; or no AVX2).
 template <bool ROLLING, bool TWIST, bool ENERGY>
 EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& material,
-                           double dt, double max_overlap_ratio, long begin, long end, StepSums& sums) {
+                           double dt, double max_overlap_ratio, long begin, long end, StepSums& sums,
+                           ForceSink sink) {
   const Material mat = material;  // a local copy: the loop's stores cannot alias it, so it stays in registers
   const double overlap_watch = 0.5 * 2.0 * max_overlap_ratio;  // half the stop limit, times d/r
   const Affine aff(cell);
@@ -77,27 +78,29 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
     out.force_on_i = r.force1;
     out.torque_on_i = r.torque1;
     out.torque_on_j = r.torque2;
+    if (sink) sink.add(i, j, r.force1, r.torque1, r.torque2);
   });
 }
 
 template <bool ROLLING, bool TWIST, bool ENERGY>
 StepSums pair_forces(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
-                     double max_overlap_ratio, double dt, KernelIsa isa) {
+                     double max_overlap_ratio, double dt, KernelIsa isa, ForceSink sink) {
   const long m = static_cast<long>(pairs.size());
   const long chunks = (m + kChunk - 1) / kChunk;
   std::vector<StepSums> partial(chunks);
   // Static: each thread takes the same pairs every step, so their history stays in its cache.
   // Dynamic scheduling moved about half of it between the cores every step (2 threads: 0.85x
-  // of 1 thread, against 1.0x static, the same run; docs/performance.md).
-#pragma omp parallel for schedule(static)
+  // of 1 thread, against 1.0x static, the same run; docs/performance.md). With a sink, one
+  // thread, in chunk order.
+#pragma omp parallel for schedule(static) if (!sink)
   for (long c = 0; c < chunks; ++c) {
     StepSums local;  // accumulated in the thread's own memory: no false sharing
     const long begin = c * kChunk, end = std::min(m, (c + 1) * kChunk);
     // Energy on: one contact at a time, so its sums keep the pair order (pair_lanes.cpp).
     if (!ENERGY && isa != KernelIsa::sse2)
-      lane_chunk<ROLLING, TWIST>(isa, P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local);
+      lane_chunk<ROLLING, TWIST>(isa, P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local, sink);
     else
-      pair_chunk<ROLLING, TWIST, ENERGY>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local);
+      pair_chunk<ROLLING, TWIST, ENERGY>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local, sink);
     partial[c] = local;
   }
   StepSums total;
@@ -159,18 +162,18 @@ inline int slot_key(const Options& opt) {
 }  // namespace
 
 StepSums compute_pair_forces(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
-                             const Options& opt, double dt) {
+                             const Options& opt, double dt, ForceSink sink) {
   const double lim = opt.max_overlap_ratio;
   const KernelIsa isa = kernel_isa_of(opt.kernel_isa);
   switch (slot_key(opt)) {
-    case 0: return pair_forces<false, false, false>(P, pairs, cell, mat, lim, dt, isa);
-    case 1: return pair_forces<false, false, true>(P, pairs, cell, mat, lim, dt, isa);
-    case 2: return pair_forces<false, true, false>(P, pairs, cell, mat, lim, dt, isa);
-    case 3: return pair_forces<false, true, true>(P, pairs, cell, mat, lim, dt, isa);
-    case 4: return pair_forces<true, false, false>(P, pairs, cell, mat, lim, dt, isa);
-    case 5: return pair_forces<true, false, true>(P, pairs, cell, mat, lim, dt, isa);
-    case 6: return pair_forces<true, true, false>(P, pairs, cell, mat, lim, dt, isa);
-    default: return pair_forces<true, true, true>(P, pairs, cell, mat, lim, dt, isa);
+    case 0: return pair_forces<false, false, false>(P, pairs, cell, mat, lim, dt, isa, sink);
+    case 1: return pair_forces<false, false, true>(P, pairs, cell, mat, lim, dt, isa, sink);
+    case 2: return pair_forces<false, true, false>(P, pairs, cell, mat, lim, dt, isa, sink);
+    case 3: return pair_forces<false, true, true>(P, pairs, cell, mat, lim, dt, isa, sink);
+    case 4: return pair_forces<true, false, false>(P, pairs, cell, mat, lim, dt, isa, sink);
+    case 5: return pair_forces<true, false, true>(P, pairs, cell, mat, lim, dt, isa, sink);
+    case 6: return pair_forces<true, true, false>(P, pairs, cell, mat, lim, dt, isa, sink);
+    default: return pair_forces<true, true, true>(P, pairs, cell, mat, lim, dt, isa, sink);
   }
 }
 

@@ -157,12 +157,14 @@ void build_gather_lists(PairList& pairs, const std::vector<int>& id) {
   // then independent of the slot order. (In id-ordered slots this is already the order, as
   // the pairs are sorted by (i, j) and i < j.)
   auto partner = [&](int e) { return id[(e & 1) ? pairs.i[e >> 1] : pairs.j[e >> 1]]; };
+  bool swapped = false;
   for (size_t q = 0; q < n; ++q) {
     int* b = pairs.gather_entry.data() + pairs.gather_offset[q];
     int* e = pairs.gather_entry.data() + pairs.gather_offset[q + 1];
     for (int* a = b + 1; a < e; ++a)  // insertion sort: a dozen entries, mostly in order
-      for (int* c = a; c > b && partner(c[-1]) > partner(c[0]); --c) std::swap(c[-1], c[0]);
+      for (int* c = a; c > b && partner(c[-1]) > partner(c[0]); --c) { std::swap(c[-1], c[0]); swapped = true; }
   }
+  pairs.gather_in_pair_order = !swapped;
 }
 
 bool NeighborSearch::needs_rebuild(const PeriodicCell& cell, double max_fluct_disp_m, double max_wall_drift_m) const {

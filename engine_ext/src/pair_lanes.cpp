@@ -39,7 +39,7 @@ struct Batch {
 
 template <bool ROLLING, bool TWIST, class Lane>
 EE_FLATTEN void evaluate_batch(Batch& b, int count, PairList& pairs, const Material& mat, double dt, double inv_dt,
-                               double overlap_watch, StepSums& sums) {
+                               double overlap_watch, StepSums& sums, ForceSink sink) {
   // The last group's unused lanes repeat the last contact (computed, never written back).
   constexpr int W = LaneTraits<Lane>::width;
   for (int q = count; q < ((count + W - 1) / W) * W; ++q) {
@@ -89,6 +89,7 @@ EE_FLATTEN void evaluate_batch(Batch& b, int count, PairList& pairs, const Mater
     out.force_on_i = b.vec(Batch::FX, q);
     out.torque_on_i = b.vec(Batch::T1X, q);
     out.torque_on_j = b.vec(Batch::T2X, q);
+    if (sink) sink.add(pairs.i[p], pairs.j[p], out.force_on_i, out.torque_on_i, out.torque_on_j);
     add_pair_sums(sums, out.force_on_i, b.vec(Batch::LX, q), b.f[Batch::S][q], b.f[Batch::RI][q], b.f[Batch::RJ][q],
                   overlap_watch, p);
   }
@@ -96,7 +97,8 @@ EE_FLATTEN void evaluate_batch(Batch& b, int count, PairList& pairs, const Mater
 
 template <bool ROLLING, bool TWIST, class Lane>
 void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& material,
-                      double dt, double max_overlap_ratio, long begin, long end, StepSums& sums) {
+                      double dt, double max_overlap_ratio, long begin, long end, StepSums& sums,
+                      ForceSink sink) {
   const Material mat = material;
   const double overlap_watch = 0.5 * 2.0 * max_overlap_ratio;
   const Affine aff(cell);
@@ -121,11 +123,11 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
     b.m[Batch::ACTIVE][count] = h.active ? -1 : 0;
     b.m[Batch::SLIDING][count] = h.sliding ? -1 : 0;
     if (++count == kBatch) {
-      evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums);
+      evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums, sink);
       count = 0;
     }
   });
-  if (count > 0) evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums);
+  if (count > 0) evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums, sink);
 }
 
 // The four-lane loop, compiled for AVX2 (`flatten` inlines the whole loop into this function,
@@ -138,15 +140,15 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
 template <bool ROLLING, bool TWIST>
 __attribute__((target("avx2"), flatten)) void chunk_avx2(const Particles& P, PairList& pairs, const PeriodicCell& cell,
                                                          const Material& mat, double dt, double max_overlap_ratio,
-                                                         long begin, long end, StepSums& sums) {
-  pair_chunk_lanes<ROLLING, TWIST, Pack4>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums);
+                                                         long begin, long end, StepSums& sums, ForceSink sink) {
+  pair_chunk_lanes<ROLLING, TWIST, Pack4>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
 }
 
 template <bool ROLLING, bool TWIST>
 __attribute__((target("avx512f,avx512dq,avx512vl"), flatten)) void chunk_avx512(
     const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat, double dt,
-    double max_overlap_ratio, long begin, long end, StepSums& sums) {
-  pair_chunk_lanes<ROLLING, TWIST, Pack8>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums);
+    double max_overlap_ratio, long begin, long end, StepSums& sums, ForceSink sink) {
+  pair_chunk_lanes<ROLLING, TWIST, Pack8>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
 }
 #else
 #define EE_HAVE_LANE_KERNELS 0
@@ -156,24 +158,24 @@ __attribute__((target("avx512f,avx512dq,avx512vl"), flatten)) void chunk_avx512(
 
 template <bool ROLLING, bool TWIST>
 void lane_chunk(KernelIsa isa, const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
-                double dt, double max_overlap_ratio, long begin, long end, StepSums& sums) {
+                double dt, double max_overlap_ratio, long begin, long end, StepSums& sums, ForceSink sink) {
 #if EE_HAVE_LANE_KERNELS
-  if (isa == KernelIsa::avx512) return chunk_avx512<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums);
-  if (isa == KernelIsa::avx2) return chunk_avx2<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums);
+  if (isa == KernelIsa::avx512) return chunk_avx512<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
+  if (isa == KernelIsa::avx2) return chunk_avx2<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
 #endif
   (void)isa, (void)P, (void)pairs, (void)cell, (void)mat, (void)dt, (void)max_overlap_ratio, (void)begin, (void)end,
-      (void)sums;
+      (void)sums, (void)sink;
   throw std::logic_error("pair_loop::lane_chunk: no lane kernel for this instruction set");
 }
 
 template void lane_chunk<false, false>(KernelIsa, const Particles&, PairList&, const PeriodicCell&, const Material&,
-                                       double, double, long, long, StepSums&);
+                                       double, double, long, long, StepSums&, ForceSink);
 template void lane_chunk<false, true>(KernelIsa, const Particles&, PairList&, const PeriodicCell&, const Material&,
-                                      double, double, long, long, StepSums&);
+                                      double, double, long, long, StepSums&, ForceSink);
 template void lane_chunk<true, false>(KernelIsa, const Particles&, PairList&, const PeriodicCell&, const Material&,
-                                      double, double, long, long, StepSums&);
+                                      double, double, long, long, StepSums&, ForceSink);
 template void lane_chunk<true, true>(KernelIsa, const Particles&, PairList&, const PeriodicCell&, const Material&,
-                                     double, double, long, long, StepSums&);
+                                     double, double, long, long, StepSums&, ForceSink);
 
 }  // namespace pair_loop
 

@@ -152,6 +152,6 @@ inline void add_pair_sums(StepSums& sums, const Vec3& force1, const Vec3& l, dou
 // (avx2: four lanes, avx512: eight; pair_lanes.cpp). Not for KernelIsa::sse2.
 template <bool ROLLING, bool TWIST>
 void lane_chunk(KernelIsa isa, const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
-                double dt, double max_overlap_ratio, long begin, long end, StepSums& sums);
+                double dt, double max_overlap_ratio, long begin, long end, StepSums& sums, ForceSink sink);
 
 }  // namespace ee::pair_loop

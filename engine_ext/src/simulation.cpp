@@ -1,6 +1,7 @@
 #include "engine_ext/simulation.hpp"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <sstream>
@@ -295,9 +296,22 @@ inline void lap(Clock::time_point& t, double& acc) {
 
 void Simulation::step() {
   Clock::time_point t = Clock::now();
-  last_sums = compute_pair_forces(P, pairs, cell, material, options, dt_prev_s);
+  // One thread, slots in id order: the pair loop adds each pair to its particles as it goes, in
+  // the gather's order (bitwise the same; force_loop.hpp, ForceSink), which saves the gather's
+  // second pass over the per-pair results. Threads, or reordered slots (whose sums go by partner
+  // id, not pair order), write the results and the gather sums them. So do large scenes: there
+  // the scattered adds to particle j cost the pair loop more than the gather took (64,000
+  // particles: 0.95x; 2000-32,000: 1.07-1.12x; docs/performance.md).
+  constexpr size_t kSinkUpToParticles = 32768;
+  ForceSink sink;
+  if (options.threads == 1 && pairs.gather_in_pair_order && P.size() <= kSinkUpToParticles) {
+    std::fill(P.force.begin(), P.force.end(), Vec3::Zero());
+    std::fill(P.torque.begin(), P.torque.end(), Vec3::Zero());
+    sink = ForceSink{P.force.data(), P.torque.data()};
+  }
+  last_sums = compute_pair_forces(P, pairs, cell, material, options, dt_prev_s, sink);
   lap(t, phase_times.pairs_s);
-  gather_forces(P, pairs);
+  if (!sink) gather_forces(P, pairs);
   lap(t, phase_times.gather_s);
   if (!walls.empty()) {
     last_sums.add(compute_wall_forces(P, walls, wall_contacts, cell, material, damping_ratio, options, dt_prev_s));

@@ -26,10 +26,28 @@ struct StepSums {
   void add(const StepSums& o);
 };
 
+// Where a one-thread pair loop adds each pair's force and torques as it goes (the particles'
+// force and torque arrays, zeroed before), or nowhere (null: the gather sums the per-pair
+// results afterwards). Pair by pair in pair order is the gather's order for every particle, and
+// the sum never holds -0 (it starts at +0), so skipping the zero results of pairs that do not
+// touch changes no bit: the particles' forces are bitwise the same either way.
+struct ForceSink {
+  Vec3* force_N = nullptr;
+  Vec3* torque_Nm = nullptr;
+  explicit operator bool() const { return force_N != nullptr; }
+  void add(int i, int j, const Vec3& force_on_i, const Vec3& torque_on_i, const Vec3& torque_on_j) const {
+    force_N[i] += force_on_i;
+    force_N[j] -= force_on_i;
+    torque_Nm[i] += torque_on_i;
+    torque_Nm[j] += torque_on_j;
+  }
+};
+
 // Computes per-pair forces and torques at the current positions (v, w: half-step velocities;
-// dt_prev_s: the step that led here; the cell holds its particle map).
+// dt_prev_s: the step that led here; the cell holds its particle map). With a sink, runs on one
+// thread and also adds them to the particles (then no gather is needed).
 StepSums compute_pair_forces(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
-                             const Options& opt, double dt_prev_s);
+                             const Options& opt, double dt_prev_s, ForceSink sink = ForceSink());
 
 // Sums per-pair results into P.force and P.torque.
 void gather_forces(Particles& P, const PairList& pairs);

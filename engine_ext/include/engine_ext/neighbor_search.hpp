@@ -27,8 +27,11 @@ struct PairList {
   };
   std::vector<Result> result;
   // Gather lists (CSR): for particle p, entries [offset[p], offset[p+1]) hold 2*pair+role,
-  // role 0 when p is the pair's i, 1 when it is j. Ordered by pair index (deterministic).
+  // role 0 when p is the pair's i, 1 when it is j. Ordered by the partner's id (deterministic).
   std::vector<int> gather_offset, gather_entry;
+  // True when that order is pair order for every particle (slots in id order): a pair loop
+  // that adds each pair to its particles as it goes then sums them in the gather's order.
+  bool gather_in_pair_order = false;
 
   size_t size() const { return i.size(); }
   size_t bytes() const;
