@@ -26,7 +26,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False, kernel_isa=None):
+def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False, kernel_isa=None, rolling=True):
     """Runs in a subprocess whose PYTHONPATH puts `build` first (ahead of the .pth of setup): the
     bench's own engine run (bench.__main__.engine_run: its material, load and warm-up)."""
     import engine_ext as ee
@@ -36,17 +36,19 @@ def worker(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False, ker
     pk = dict(np.load(pack_path))
     x, r, H = tiled(pk, tiles)  # (1, 1, 1): the specimen itself
     # Creation order unless asked: builds before issue 13 have no reorder option.
-    res = engine_run(x, r, H, steps, threads, reorder=reorder, kernel_isa=kernel_isa)
+    res = engine_run(x, r, H, steps, threads, rolling=rolling, reorder=reorder, kernel_isa=kernel_isa)
     return dict(pps=res["pps"], wall_s=res["wall_s"], engine=ee.__file__, n=len(r),
                 phase_us_per_step=res.get("phase_us_per_step", {}),
                 stress_Pa=[[v * 1e3 for v in row] for row in res["stress_kPa"]])
 
 
-def _spawn(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False, kernel_isa=None):
+def _spawn(build, pack_path, steps, threads, tiles=(1, 1, 1), reorder=False, kernel_isa=None, rolling=True):
     cmd = [sys.executable, "-m", "bench.compare_builds", "--worker", str(build), "--pack", str(pack_path),
            "--steps", str(steps), "--threads", str(threads), "--tiles", ",".join(map(str, tiles))]
     if reorder:
         cmd.append("--reorder")
+    if not rolling:
+        cmd.append("--rolling-off")
     if kernel_isa:
         cmd += ["--kernel-isa-new", kernel_isa]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(Path(build).resolve()), str(ROOT)]),
@@ -67,6 +69,7 @@ def main(argv=None):
     ap.add_argument("--tiles", default="1,1,1",
                     help="periodic replicas of the specimen along x,y,z (4,4,2: 64,000 particles)")
     ap.add_argument("--reorder", action="store_true", help="particles in spatial order (as the bench runs)")
+    ap.add_argument("--rolling-off", action="store_true", help="the rolling slot off (the bench's rolling-off row)")
     ap.add_argument("--kernel-isa-old", default=None, choices=("auto", "sse2", "avx2", "avx512"),
                     help="the old build's pair-kernel instruction set (builds with the four-lane kernel only)")
     ap.add_argument("--kernel-isa-new", default=None, choices=("auto", "sse2", "avx2", "avx512"),
@@ -81,7 +84,8 @@ def main(argv=None):
     except ValueError:
         ap.error(f"--tiles = {a.tiles!r}: three integers >= 1, as 4,4,2")
     if a.worker:
-        print(json.dumps(worker(a.worker, a.pack, a.steps, a.threads, tiles, a.reorder, a.kernel_isa_new)))
+        print(json.dumps(worker(a.worker, a.pack, a.steps, a.threads, tiles, a.reorder, a.kernel_isa_new,
+                                not a.rolling_off)))
         return
     if not a.old:
         ap.error("OLD_BUILD_PYTHON_DIR is required")
@@ -95,7 +99,7 @@ def main(argv=None):
     runs = {"old": [], "new": []}
     for k in range(a.repeat):
         for name, build, isa in (("old", a.old, a.kernel_isa_old), ("new", a.new, a.kernel_isa_new)):
-            res = _spawn(build, pack_path, a.steps, a.threads, tiles, a.reorder, isa)
+            res = _spawn(build, pack_path, a.steps, a.threads, tiles, a.reorder, isa, not a.rolling_off)
             runs[name].append(res)
             ph = " ".join(f"{p} {res['phase_us_per_step'][p]:.0f} us" for p in ("pairs", "gather", "integrate")
                           if p in res["phase_us_per_step"])
@@ -105,7 +109,7 @@ def main(argv=None):
     s_old, s_new = (np.array(runs[n][-1]["stress_Pa"]) for n in ("old", "new"))
     out = dict(old=a.old, new=a.new, kernel_isa_old=a.kernel_isa_old, kernel_isa_new=a.kernel_isa_new,
                steps=a.steps, threads=a.threads, repeat=a.repeat, tiles=list(tiles),
-               reorder=a.reorder, n_particles=runs["new"][-1]["n"],
+               reorder=a.reorder, rolling=not a.rolling_off, n_particles=runs["new"][-1]["n"],
                phase_us_per_step_old=[q["phase_us_per_step"] for q in runs["old"]],
                phase_us_per_step_new=[q["phase_us_per_step"] for q in runs["new"]],
                median_pps_old=med["old"], median_pps_new=med["new"], ratio_new_over_old=med["new"] / med["old"],
@@ -125,10 +129,11 @@ def markdown(o):
         f"Command: `/usr/bin/python3 -m bench.compare_builds {o['old']} {o['new']} --repeat {o['repeat']} "
         f"--steps {o['steps']} --threads {o['threads']}"
         + (f" --tiles {','.join(map(str, o['tiles']))}" if o.get("tiles", [1, 1, 1]) != [1, 1, 1] else "")
-        + (" --reorder" if o.get("reorder") else "")
+        + (" --reorder" if o.get("reorder") else "") + (" --rolling-off" if not o.get("rolling", True) else "")
         + f"`. Both builds ran the bench's 2000-sphere K0 specimen (N = {o.get('n_particles', 2000)} with its "
-        "periodic replicas; `/usr/bin/python3 -m bench`), CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, rolling on, "
-        "in fresh subprocesses, alternating old and new; figures are medians of that one run.", "",
+        "periodic replicas; `/usr/bin/python3 -m bench`), CV cyclic simple shear gamma_xy = 1 % at 5 Hz, Eq. 3.23 with N = 15, "
+        + ("rolling on, " if o.get("rolling", True) else "rolling off, ")
+        + "in fresh subprocesses, alternating old and new; figures are medians of that one run.", "",
         "| build | median M particle-steps/s | all runs |", "|---|---|---|",
         f"| old: `{o['old']}` | {o['median_pps_old'] / 1e6:.3f} | {f(o['all_pps_old'])} |",
         f"| new: `{o['new']}` | {o['median_pps_new'] / 1e6:.3f} | {f(o['all_pps_new'])} |", "",

@@ -1,5 +1,6 @@
 """engine_ext physics tests (issue 2). Each test states the fact and the tolerance it asserts."""
 import math
+import re
 import shutil
 import subprocess
 import textwrap
@@ -307,6 +308,19 @@ def test_lane_pair_loops_are_bitwise_the_one_contact_loop(dense500):
         for isa in ee._core.kernel_isas[1:]:
             for a, b in zip(runs["sse2"], runs[isa]):
                 np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=f"{isa} against sse2, {kw}")
+
+
+def test_lane_kernels_are_compiled_inside_their_target_functions():
+    """Every function that takes or returns lane vectors (double __vector(4) or (8)) is inlined
+    into chunk_avx2 / chunk_avx512, and so compiled for their instruction set: an out-of-line
+    copy is compiled for generic x86-64 and runs its vectors in SSE2 halves. GCC once left
+    evaluate_batch out of line for rolling off (the pair loop 1.7x slower, motion unchanged, so
+    no bitwise test could see it). Checked in the built module's symbol table (nm, binutils)."""
+    so = Path(ee._core.__file__)
+    out = subprocess.run(["nm", "-C", str(so)], capture_output=True, text=True, check=True).stdout
+    assert "chunk_avx2" in out or len(ee._core.kernel_isas) < 2, "the module holds no lane loop (stripped?)"
+    lane = [ln for ln in out.splitlines() if "__vector(" in ln and re.match(r"^[0-9a-f]+ [tTwW] ", ln)]
+    assert not lane, "lane-vector functions outside the target loops:\n" + "\n".join(ln[:160] for ln in lane)
 
 
 def test_kernel_isa_is_checked():

@@ -106,7 +106,7 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
   Batch b;
   int count = 0;
   walk_pairs<ROLLING, false>(P, pairs, cell, mat, aff, dt, begin, end, sums, [&](long p, int i, int j, const Vec3& l,
-                                                                              double ri, double rj, double) {
+                                                                              double ri, double rj, double) EE_INLINE_LAMBDA {
     const ContactHistory& h = pairs.history[p];
     b.pair[count] = p;
     b.set3(Batch::LX, count, l);

@@ -13,10 +13,12 @@
 #if defined(__GNUC__)
 #define EE_HOT inline __attribute__((always_inline))
 #define EE_FLATTEN __attribute__((flatten))
+#define EE_INLINE_LAMBDA __attribute__((always_inline))
 #define EE_PREFETCH(addr) __builtin_prefetch(addr)
 #else
 #define EE_HOT inline
 #define EE_FLATTEN
+#define EE_INLINE_LAMBDA
 #define EE_PREFETCH(addr) ((void)0)
 #endif
 
