@@ -280,17 +280,21 @@ def scaling_runs(pack, steps, dt_s, quick, passes=3):
 def thesis_size_threads(pack, steps, dt_s, repeat):
     """1 and 2 threads, alternating `repeat` times, on the 8 replicas of the specimen (16,000
     particles, the thesis's size): at 2000 particles the two threads' halves of the Morton order
-    share about 16 % of the particles across their boundary, at 16,000 half as many."""
+    share about 16 % of the particles across their boundary, at 16,000 half as many. In turn with
+    them, 1 thread in creation order, as the campaigns run a path (one thread, no reordering:
+    there the pair loop adds the forces itself, docs/performance.md, ForceSink)."""
     xs, rs, Hs = tiled(pack, (2, 2, 2))
     n_steps = max(500, int(steps * 2000 / len(rs)))
-    one, two = [], []
+    one, two, plain = [], [], []
     for _ in range(repeat):
         one.append(engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s)["pps"])
         two.append(engine_run(xs, rs, Hs, n_steps, 2, dt_s=dt_s)["pps"])
-    m1, m2 = statistics.median(one), statistics.median(two)
-    print(f"[bench] N = {len(rs)}: 1 thread {m1/1e6:.2f} M, 2 threads {m2/1e6:.2f} M particle-steps/s", flush=True)
+        plain.append(engine_run(xs, rs, Hs, n_steps, 1, dt_s=dt_s, reorder=False)["pps"])
+    m1, m2, m0 = statistics.median(one), statistics.median(two), statistics.median(plain)
+    print(f"[bench] N = {len(rs)}: 1 thread {m1/1e6:.2f} M, 2 threads {m2/1e6:.2f} M, 1 thread in creation order "
+          f"{m0/1e6:.2f} M particle-steps/s", flush=True)
     return dict(threads_n=len(rs), ext_pps_1t_16k=m1, ext_pps_2t_16k=m2, ext_pps_1t_16k_all=one, ext_pps_2t_16k_all=two,
-                thread_speedup_16k=m2 / m1)
+                thread_speedup_16k=m2 / m1, ext_pps_1t_16k_no_reorder=m0, ext_pps_1t_16k_no_reorder_all=plain)
 
 
 # The thesis's campaign-1 specimen and programme (campaigns.md): 16,672 particles, 5 Hz, ~70 cycles.
@@ -308,6 +312,8 @@ def reference_path_estimate(o):
                reference_path_wall_h=wall_s / 3600.0)
     if "ext_pps_2t_16k" in o:  # one path on both cores, at the measured 2-thread throughput of that size
         out["reference_path_wall_h_2t"] = ref["n"] * steps / o["ext_pps_2t_16k"] / 3600.0
+    if "ext_pps_1t_16k_no_reorder" in o:  # as a campaign runs it: 1 thread, creation order
+        out["reference_path_wall_h_campaign"] = ref["n"] * steps / o["ext_pps_1t_16k_no_reorder"] / 3600.0
     return out
 
 

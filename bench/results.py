@@ -89,8 +89,11 @@ def write_results(o, a, path):
         f"steps at this dt), at the measured {o['reference_path_pps']/1e6:.2f} M particle-steps/s "
         f"(N = {o['reference_path_pps_at_n']}, 1 thread): **{o['reference_path_wall_h']:.0f} h** per path "
         "and core; with one path per core, two paths in that time"
-        + (f"; one path on both cores (2 threads, N = {o.get('threads_n')}): {o['reference_path_wall_h_2t']:.0f} h."
-           if "reference_path_wall_h_2t" in o else "."), "",
+        + (f"; one path on both cores (2 threads, N = {o.get('threads_n')}): {o['reference_path_wall_h_2t']:.0f} h"
+           if "reference_path_wall_h_2t" in o else "")
+        + (f"; as the campaigns run a path (1 thread, creation order, N = {o.get('threads_n')}: "
+           f"{o['ext_pps_1t_16k_no_reorder']/1e6:.2f} M, median of {_all(o['ext_pps_1t_16k_no_reorder_all'])} M): "
+           f"{o['reference_path_wall_h_campaign']:.0f} h." if "reference_path_wall_h_campaign" in o else "."), "",
         "## Cost against N", "",
         "| N | M particle-steps/s (fastest pass) | all passes | ns per contact-step | bytes/particle |",
         "|---|---|---|---|---|"]
