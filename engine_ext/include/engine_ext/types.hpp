@@ -10,6 +10,8 @@
 // into them by the IPA inliner); the small slot functions are forced inline everywhere. Forcing
 // the whole contact kernel inline instead (early inlining) made GCC 12 spill registers: 9-12 %
 // more instructions than the same code written in the loop (callgrind, docs/performance.md).
+// EE_INLINE_LAMBDA: a lambda that a lane loop's target function calls. Not inlined, GCC left
+// what it calls out of line, compiled for generic x86-64 (rolling off: 1.6x slower).
 #if defined(__GNUC__)
 #define EE_HOT inline __attribute__((always_inline))
 #define EE_FLATTEN __attribute__((flatten))
