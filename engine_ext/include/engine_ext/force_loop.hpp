@@ -28,9 +28,10 @@ struct StepSums {
 
 // Where a one-thread pair loop adds each pair's force and torques as it goes (the particles'
 // force and torque arrays, zeroed before), or nowhere (null: the gather sums the per-pair
-// results afterwards). Pair by pair in pair order is the gather's order for every particle, and
-// the sum never holds -0 (it starts at +0), so skipping the zero results of pairs that do not
-// touch changes no bit: the particles' forces are bitwise the same either way.
+// results afterwards). Only for a pair list whose gather_in_pair_order holds: pair by pair in
+// pair order is then the gather's order for every particle, and the sum never holds -0 (it
+// starts at +0), so skipping the zero results of pairs that do not touch changes no bit: the
+// particles' forces are bitwise the same either way.
 struct ForceSink {
   Vec3* force_N = nullptr;
   Vec3* torque_Nm = nullptr;
