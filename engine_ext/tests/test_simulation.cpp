@@ -73,31 +73,39 @@ static Simulation jostled_lattice() {
 }
 
 // One thread in id order adds each pair to its particles as it goes (ForceSink); that must be
-// bitwise the gather's sum, and is only allowed when the gather's order is pair order.
+// bitwise the gather's sum, in both pair loops (the lanes, energy off; one contact at a time:
+// sse2, or energy on), and is only allowed when the gather's order is pair order.
 TEST(Simulation, ForceSinkIsBitwiseTheGather) {
   Simulation sim = jostled_lattice();
   ASSERT_TRUE(sim.pairs.gather_in_pair_order);
   int touching = 0;
   for (const auto& h : sim.pairs.history) touching += h.active;
   ASSERT_GT(touching, 200);
-  Particles gathered = sim.P, sunk = sim.P;
-  PairList pg = sim.pairs, ps = sim.pairs;
-  compute_pair_forces(gathered, pg, sim.cell, sim.material, sim.options, sim.dt_prev_s);
-  gather_forces(gathered, pg);
-  std::fill(sunk.force.begin(), sunk.force.end(), Vec3::Zero());
-  std::fill(sunk.torque.begin(), sunk.torque.end(), Vec3::Zero());
-  compute_pair_forces(sunk, ps, sim.cell, sim.material, sim.options, sim.dt_prev_s,
-                      ForceSink{sunk.force.data(), sunk.torque.data()});
-  double fmax = 0;
-  for (size_t q = 0; q < sim.P.size(); ++q) {
-    fmax = std::max(fmax, gathered.force[q].norm());
-    for (int c = 0; c < 3; ++c) {
-      ASSERT_EQ(gathered.force[q][c], sunk.force[q][c]) << "particle " << q;
-      ASSERT_EQ(gathered.torque[q][c], sunk.torque[q][c]) << "particle " << q;
+  for (const char* isa : {"auto", "sse2"})
+    for (bool energy : {false, true}) {
+      Options opt = sim.options;
+      opt.kernel_isa = isa;
+      opt.energy = energy;
+      Particles gathered = sim.P, sunk = sim.P;
+      PairList pg = sim.pairs, ps = sim.pairs;
+      compute_pair_forces(gathered, pg, sim.cell, sim.material, opt, sim.dt_prev_s);
+      gather_forces(gathered, pg);
+      std::fill(sunk.force.begin(), sunk.force.end(), Vec3::Zero());
+      std::fill(sunk.torque.begin(), sunk.torque.end(), Vec3::Zero());
+      compute_pair_forces(sunk, ps, sim.cell, sim.material, opt, sim.dt_prev_s,
+                          ForceSink{sunk.force.data(), sunk.torque.data()});
+      double fmax = 0;
+      for (size_t q = 0; q < sim.P.size(); ++q) {
+        fmax = std::max(fmax, gathered.force[q].norm());
+        for (int c = 0; c < 3; ++c) {
+          ASSERT_EQ(gathered.force[q][c], sunk.force[q][c]) << isa << " energy " << energy << " particle " << q;
+          ASSERT_EQ(gathered.torque[q][c], sunk.torque[q][c]) << isa << " energy " << energy << " particle " << q;
+        }
+      }
+      EXPECT_GT(fmax, 0.0);
     }
-  }
-  EXPECT_GT(fmax, 0.0);
   // Slots out of id order: the gather sums by partner id, not pair order.
+  PairList pg = sim.pairs;
   std::vector<int> id = sim.P.id;
   std::reverse(id.begin(), id.end());
   build_gather_lists(pg, id);
