@@ -105,8 +105,7 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
   const double inv_dt = 1.0 / dt;
   Batch b;
   int count = 0;
-  walk_pairs<ROLLING, false>(P, pairs, cell, mat, aff, dt, begin, end, sums, [&](long p, int i, int j, const Vec3& l,
-                                                                              double ri, double rj, double) EE_INLINE_LAMBDA {
+  auto stage = [&](long p, int i, int j, const Vec3& l, double ri, double rj, double) EE_INLINE_LAMBDA {
     const ContactHistory& h = pairs.history[p];
     b.pair[count] = p;
     b.set3(Batch::LX, count, l);
@@ -126,7 +125,8 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
       evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums, sink);
       count = 0;
     }
-  });
+  };
+  walk_pairs<ROLLING, false>(P, pairs, cell, mat, aff, dt, begin, end, sums, stage);
   if (count > 0) evaluate_batch<ROLLING, TWIST, Lane>(b, count, pairs, mat, dt, inv_dt, overlap_watch, sums, sink);
 }
 
@@ -160,8 +160,10 @@ template <bool ROLLING, bool TWIST>
 void lane_chunk(KernelIsa isa, const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
                 double dt, double max_overlap_ratio, long begin, long end, StepSums& sums, ForceSink sink) {
 #if EE_HAVE_LANE_KERNELS
-  if (isa == KernelIsa::avx512) return chunk_avx512<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
-  if (isa == KernelIsa::avx2) return chunk_avx2<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
+  if (isa == KernelIsa::avx512)
+    return chunk_avx512<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
+  if (isa == KernelIsa::avx2)
+    return chunk_avx2<ROLLING, TWIST>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, sums, sink);
 #endif
   (void)isa, (void)P, (void)pairs, (void)cell, (void)mat, (void)dt, (void)max_overlap_ratio, (void)begin, (void)end,
       (void)sums, (void)sink;

@@ -301,7 +301,7 @@ void Simulation::step() {
   // second pass over the per-pair results. Threads, or reordered slots (whose sums go by partner
   // id, not pair order), write the results and the gather sums them. So do large scenes: there
   // the scattered adds to particle j cost the pair loop more than the gather took (64,000
-  // particles: 0.95x; 2000-32,000: 1.07-1.12x; docs/performance.md).
+  // particles: 0.95x; 2000: 1.02-1.09x, 16,000: 1.07-1.14x, 32,000: 1.12x; docs/performance.md).
   constexpr size_t kSinkUpToParticles = 32768;
   ForceSink sink;
   if (options.threads == 1 && pairs.gather_in_pair_order && P.size() <= kSinkUpToParticles) {
