@@ -83,7 +83,7 @@ py::dict contact_arrays(const Simulation& s) {
     I.push_back(s.P.id[pairs.i[p]]); J.push_back(s.P.id[pairs.j[p]]);
     branch.push_back(l); normal.push_back(l.normalized());
     fn.push_back(h.normal_force_prev_N);
-    fvec.push_back(pairs.result[p].force_on_i);
+    fvec.push_back(pairs.force_on_i[p]);
     ft.push_back(h.tangential_force); mr.push_back(h.rolling_moment);
     overlap.push_back(s.P.radius_m[pairs.i[p]] + s.P.radius_m[pairs.j[p]] - l.norm());
     sliding.push_back(h.sliding); rolling.push_back(h.at_rolling_limit);

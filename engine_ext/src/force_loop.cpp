@@ -59,7 +59,7 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
                                                                                double ri, double rj, double d2) {
     const double rsum = ri + rj;
     ContactHistory& h = pairs.history[p];
-    const Vec3 f_prev = pairs.result[p].force_on_i;
+    const Vec3 f_prev = pairs.force_on_i[p];
     const PairConstants<double> c = cached_pair(pairs.kn[p], pairs.cn[p], mat);
     const double inv_dist = 1.0 / std::sqrt(d2);
     const double dist = d2 * inv_dist;
@@ -74,11 +74,9 @@ EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCe
     const ContactResult r = evaluate_contact<ROLLING, TWIST, ENERGY>(g, c, h, f_prev, dt, inv_dt);
     add_energy<ENERGY>(sums, r);
     add_pair_sums(sums, r.force1, l, s, ri, rj, overlap_watch, p);
-    PairList::Result& out = pairs.result[p];
-    out.force_on_i = r.force1;
-    out.torque_on_i = r.torque1;
-    out.torque_on_j = r.torque2;
+    pairs.force_on_i[p] = r.force1;
     if (sink) sink.add(i, j, r.force1, r.torque1, r.torque2);
+    else pairs.torques[p] = PairList::Torques{r.torque1, r.torque2};
   });
 }
 
@@ -196,24 +194,26 @@ void gather_forces(Particles& P, const PairList& pairs) {
   const long n = static_cast<long>(P.size());
   const int* off = pairs.gather_offset.data();
   const int* ent = pairs.gather_entry.data();
-  const PairList::Result* res = pairs.result.data();
+  const Vec3* force = pairs.force_on_i.data();
+  const PairList::Torques* torque = pairs.torques.data();
   const int n_ent = off[n];
   const bool prefetch = pairs.size() >= kPrefetchFromPairs;
 #pragma omp parallel for schedule(static)
   for (long q = 0; q < n; ++q) {
     Vec3 f = Vec3::Zero(), t = Vec3::Zero();
     for (int e = off[q]; e < off[q + 1]; ++e) {
-      // The entries of a particle's lower-id partners point all over the result array: fetch
+      // The entries of a particle's lower-id partners point all over the per-pair arrays: fetch
       // ahead (a hint only; the sums are the same).
       if (prefetch && e + kGatherAhead < n_ent) {
-        const char* a = reinterpret_cast<const char*>(res + (ent[e + kGatherAhead] >> 1));
+        const int pa = ent[e + kGatherAhead] >> 1;
+        EE_PREFETCH(force + pa);
+        const char* a = reinterpret_cast<const char*>(torque + pa);
         EE_PREFETCH(a);
-        EE_PREFETCH(a + sizeof(PairList::Result) - 1);
+        EE_PREFETCH(a + sizeof(PairList::Torques) - 1);
       }
       const int p = ent[e] >> 1;
-      const PairList::Result& r = res[p];
-      if (ent[e] & 1) { f -= r.force_on_i; t += r.torque_on_j; }
-      else { f += r.force_on_i; t += r.torque_on_i; }
+      if (ent[e] & 1) { f -= force[p]; t += torque[p].on_j; }
+      else { f += force[p]; t += torque[p].on_i; }
     }
     P.force[q] = f;
     P.torque[q] = t;

@@ -71,7 +71,7 @@ double unbalanced_force_ratio(const Simulation& sim) {
   long nc = 0;
   for (size_t p = 0; p < sim.pairs.size(); ++p)
     if (sim.pairs.history[p].active && sim.pairs.history[p].normal_force_prev_N > 0) {
-      contact += sim.pairs.result[p].force_on_i.norm();
+      contact += sim.pairs.force_on_i[p].norm();
       ++nc;
     }
   if (nc == 0 || contact <= 0.0) return 1.0;  // no load-bearing network: fully unbalanced
@@ -177,8 +177,8 @@ RegionStress region_stress(const Simulation& sim, const Region& reg) {
     const Vec3 n = l / dist;
     // Particle i's arm to the contact point is (r_i - s/2) n; particle j's is -(r_j - s/2) n
     // and it feels -f: the two shares add up to f (x) l.
-    if (inside[i]) sum -= pr.result[p].force_on_i * ((P.radius_m[i] - 0.5 * s) * n).transpose();
-    if (inside[j]) sum -= pr.result[p].force_on_i * ((P.radius_m[j] - 0.5 * s) * n).transpose();
+    if (inside[i]) sum -= pr.force_on_i[p] * ((P.radius_m[i] - 0.5 * s) * n).transpose();
+    if (inside[j]) sum -= pr.force_on_i[p] * ((P.radius_m[j] - 0.5 * s) * n).transpose();
   }
   const auto& wc = sim.wall_contacts;
   const std::vector<WallPlacement> at = placements(sim);

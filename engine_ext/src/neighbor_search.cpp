@@ -9,7 +9,8 @@ namespace ee {
 
 size_t PairList::bytes() const {
   return i.capacity() * sizeof(int) * 2 + image.capacity() * sizeof(Image) + kn.capacity() * sizeof(double) * 2 +
-         history.capacity() * sizeof(ContactHistory) + result.capacity() * sizeof(Result) +
+         history.capacity() * sizeof(ContactHistory) + force_on_i.capacity() * sizeof(Vec3) +
+         torques.capacity() * sizeof(Torques) +
          gather_offset.capacity() * sizeof(int) + gather_entry.capacity() * sizeof(int);
 }
 
@@ -126,14 +127,14 @@ void NeighborSearch::build(const PeriodicCell& cell, const Particles& P, PairLis
     }
   // Previous-step forces follow their pairs (the energy bookkeeping uses them).
   const size_t m = next.size();
-  next.result.assign(m, PairList::Result());
+  next.force_on_i.assign(m, Vec3::Zero());
   old = 0;
   for (size_t p = 0; p < m; ++p) {
     while (old < pairs.size() && (pairs.i[old] < next.i[p] || (pairs.i[old] == next.i[p] && pairs.j[old] < next.j[p]))) ++old;
-    if (old < pairs.size() && pairs.i[old] == next.i[p] && pairs.j[old] == next.j[p] && old < pairs.result.size())
-      next.result[p].force_on_i = pairs.result[old].force_on_i;
+    if (old < pairs.size() && pairs.i[old] == next.i[p] && pairs.j[old] == next.j[p] && old < pairs.force_on_i.size())
+      next.force_on_i[p] = pairs.force_on_i[old];
   }
-  build_gather_lists(next, P.id);
+  check_pair_order(next, P.id);  // the gather lists and torques: prepare_gather, when a step needs them
   pairs = std::move(next);
   x_at_build = P.x;
   H_at_build_inv = cell.affine_frame_inv();
@@ -165,6 +166,31 @@ void build_gather_lists(PairList& pairs, const std::vector<int>& id) {
       for (int* c = a; c > b && partner(c[-1]) > partner(c[0]); --c) { std::swap(c[-1], c[0]); swapped = true; }
   }
   pairs.gather_in_pair_order = !swapped;
+}
+
+void check_pair_order(PairList& pairs, const std::vector<int>& id) {
+  // The partner id each particle met last in pair order; in order iff they never decrease (what
+  // build_gather_lists' sort finds when it swaps nothing).
+  std::vector<int> last(id.size(), -1);
+  bool in_order = true;
+  for (size_t p = 0; p < pairs.size() && in_order; ++p) {
+    const int i = pairs.i[p], j = pairs.j[p];
+    in_order = id[j] >= last[i] && id[i] >= last[j];
+    last[i] = id[j];
+    last[j] = id[i];
+  }
+  pairs.gather_in_pair_order = in_order;
+}
+
+void prepare_gather(PairList& pairs, const std::vector<int>& id) {
+  if (pairs.gather_offset.size() != id.size() + 1) build_gather_lists(pairs, id);
+  if (pairs.torques.size() != pairs.size()) pairs.torques.assign(pairs.size(), PairList::Torques());
+}
+
+void release_gather(PairList& pairs) {
+  for (auto* v : {&pairs.gather_offset, &pairs.gather_entry}) { v->clear(); v->shrink_to_fit(); }
+  pairs.torques.clear();
+  pairs.torques.shrink_to_fit();
 }
 
 bool NeighborSearch::needs_rebuild(const PeriodicCell& cell, double max_fluct_disp_m, double max_wall_drift_m) const {

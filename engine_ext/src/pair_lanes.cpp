@@ -85,12 +85,11 @@ EE_FLATTEN void evaluate_batch(Batch& b, int count, PairList& pairs, const Mater
     h.active = true;
     h.sliding = b.m[Batch::OUT_SLIDING][q] != 0;
     h.at_rolling_limit = b.m[Batch::OUT_LIMIT][q] != 0;
-    PairList::Result& out = pairs.result[p];
-    out.force_on_i = b.vec(Batch::FX, q);
-    out.torque_on_i = b.vec(Batch::T1X, q);
-    out.torque_on_j = b.vec(Batch::T2X, q);
-    if (sink) sink.add(pairs.i[p], pairs.j[p], out.force_on_i, out.torque_on_i, out.torque_on_j);
-    add_pair_sums(sums, out.force_on_i, b.vec(Batch::LX, q), b.f[Batch::S][q], b.f[Batch::RI][q], b.f[Batch::RJ][q],
+    const Vec3 force = b.vec(Batch::FX, q);
+    pairs.force_on_i[p] = force;
+    if (sink) sink.add(pairs.i[p], pairs.j[p], force, b.vec(Batch::T1X, q), b.vec(Batch::T2X, q));
+    else pairs.torques[p] = PairList::Torques{b.vec(Batch::T1X, q), b.vec(Batch::T2X, q)};
+    add_pair_sums(sums, force, b.vec(Batch::LX, q), b.f[Batch::S][q], b.f[Batch::RI][q], b.f[Batch::RJ][q],
                   overlap_watch, p);
   }
 }

@@ -94,7 +94,7 @@ inline void end_pair(const Particles& P, PairList& pairs, const Material& mat, c
   const int i = pairs.i[p], j = pairs.j[p];
   const double ri = P.radius_m[i], rj = P.radius_m[j];
   const PairConstants<double> c = cached_pair(pairs.kn[p], pairs.cn[p], mat);
-  const ContactResult r = end_contact<ROLLING, ENERGY>(c, h, pairs.result[p].force_on_i, [&] {
+  const ContactResult r = end_contact<ROLLING, ENERGY>(c, h, pairs.force_on_i[p], [&] {
     ContactGeometry g;
     const Vec3 dv = P.v[j] - P.v[i];
     const Vec3 l_old = aff.old_branch(l, dv, dt);
@@ -107,8 +107,9 @@ inline void end_pair(const Particles& P, PairList& pairs, const Material& mat, c
   add_energy<ENERGY>(sums, r);
   // Only a contact that just opened has results to clear: an inactive pair's are zero already
   // (cleared when it opened, or zero from the rebuild), and not writing them saves the memory
-  // traffic of the ~40 % of Verlet pairs that do not touch.
-  pairs.result[p] = PairList::Result();
+  // traffic of the ~40 % of Verlet pairs that do not touch. (Torques are held only for the gather.)
+  pairs.force_on_i[p] = Vec3::Zero();
+  if (!pairs.torques.empty()) pairs.torques[p] = PairList::Torques();
 }
 
 // The walk both pair loops take over the pairs [begin, end), in order: a pair that does not

@@ -67,8 +67,9 @@ void permute_particles(const std::vector<int>& order, Particles& P, PairList& pa
     return pairs.i[a] != pairs.i[b] ? pairs.i[a] < pairs.i[b] : pairs.j[a] < pairs.j[b];
   });
   permute_array(pairs.i, by); permute_array(pairs.j, by); permute_array(pairs.image, by); permute_array(pairs.history, by);
-  permute_array(pairs.result, by);
-  // The rebuild that follows makes these again (mix_pairs, build_gather_lists).
+  permute_array(pairs.force_on_i, by);
+  if (!pairs.torques.empty()) permute_array(pairs.torques, by);
+  // The rebuild that follows makes these again (mix_pairs; the lists: prepare_gather).
   pairs.kn.clear(); pairs.cn.clear();
   pairs.gather_offset.clear(); pairs.gather_entry.clear();
 

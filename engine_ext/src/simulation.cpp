@@ -308,6 +308,9 @@ void Simulation::step() {
     std::fill(P.force.begin(), P.force.end(), Vec3::Zero());
     std::fill(P.torque.begin(), P.torque.end(), Vec3::Zero());
     sink = ForceSink{P.force.data(), P.torque.data()};
+    release_gather(pairs);  // no per-pair torques or gather lists: 56 B per pair less
+  } else {
+    prepare_gather(pairs, P.id);
   }
   last_sums = compute_pair_forces(P, pairs, cell, material, options, dt_prev_s, sink);
   lap(t, phase_times.pairs_s);

@@ -278,7 +278,14 @@ StateMap save_state(const Simulation& s) {
   put(m, "pair_rolling_moment_Nm", mr);
   {
     std::vector<Vec3> f, ti, tj;
-    for (const auto& r : pr.result) { f.push_back(r.force_on_i); ti.push_back(r.torque_on_i); tj.push_back(r.torque_on_j); }
+    // Torques are held only while the gather runs; otherwise the last step's are not kept, and
+    // a pair's torques are recomputed before they are used, so zero stands for them.
+    const bool held = pr.torques.size() == pr.size();
+    for (size_t p = 0; p < pr.size(); ++p) {
+      f.push_back(pr.force_on_i[p]);
+      ti.push_back(held ? pr.torques[p].on_i : Vec3::Zero());
+      tj.push_back(held ? pr.torques[p].on_j : Vec3::Zero());
+    }
     put(m, "pair_force_on_i_N", f);
     put(m, "pair_torque_on_i_Nm", ti);
     put(m, "pair_torque_on_j_Nm", tj);
@@ -466,8 +473,9 @@ void load_state(Simulation& s, const StateMap& state) {
   {
     const auto f = R.vec3s("pair_force_on_i_N", m), ti = R.vec3s("pair_torque_on_i_Nm", m),
                tj = R.vec3s("pair_torque_on_j_Nm", m);
-    pr.result.resize(m);
-    for (long p = 0; p < m; ++p) pr.result[p] = PairList::Result{f[p], ti[p], tj[p]};
+    pr.force_on_i = f;
+    pr.torques.resize(m);
+    for (long p = 0; p < m; ++p) pr.torques[p] = PairList::Torques{ti[p], tj[p]};
   }
   build_gather_lists(pr, P.id);
   const auto x_build = R.vec3s("x_at_build_m", n);

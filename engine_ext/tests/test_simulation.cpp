@@ -88,6 +88,8 @@ TEST(Simulation, ForceSinkIsBitwiseTheGather) {
       opt.energy = energy;
       Particles gathered = sim.P, sunk = sim.P;
       PairList pg = sim.pairs, ps = sim.pairs;
+      prepare_gather(pg, sim.P.id);  // what step() does before each kind of loop
+      release_gather(ps);
       compute_pair_forces(gathered, pg, sim.cell, sim.material, opt, sim.dt_prev_s);
       gather_forces(gathered, pg);
       std::fill(sunk.force.begin(), sunk.force.end(), Vec3::Zero());
@@ -110,4 +112,10 @@ TEST(Simulation, ForceSinkIsBitwiseTheGather) {
   std::reverse(id.begin(), id.end());
   build_gather_lists(pg, id);
   EXPECT_FALSE(pg.gather_in_pair_order);
+  // The check a rebuild makes without building the lists agrees with the lists' sort.
+  pg.gather_in_pair_order = true;
+  check_pair_order(pg, id);
+  EXPECT_FALSE(pg.gather_in_pair_order);
+  check_pair_order(pg, sim.P.id);
+  EXPECT_TRUE(pg.gather_in_pair_order);
 }

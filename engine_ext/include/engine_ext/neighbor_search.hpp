@@ -19,18 +19,24 @@ struct PairList {
   // Per-pair constants cached from mix_pair (force_loop.hpp: mix_pairs): k_n (N/m), c_n (N s/m).
   std::vector<double> kn, cn;
   std::vector<ContactHistory> history;
-  // Per-step results of the force kernel (force on i; torques on i and on j), kept together
-  // per pair: the gather reads all three of a pair at once (three separate arrays cost three
-  // cache lines per gather entry).
-  struct Result {
-    Vec3 force_on_i = Vec3::Zero(), torque_on_i = Vec3::Zero(), torque_on_j = Vec3::Zero();
+  // Force on i of each pair at the last evaluation (zero while it does not touch): the energy
+  // bookkeeping's previous force, and what contacts() and the measures report. Always held.
+  std::vector<Vec3> force_on_i;
+  // The torques of the last evaluation, on i and on j, kept together (a gather entry reads
+  // both). Held only while the gather sums the pairs (prepare_gather); a pair loop that adds
+  // its pairs to the particles as it goes (ForceSink) needs neither them nor the gather lists,
+  // which saves 56 of a pair's 179 bytes (docs/performance.md, "Memory").
+  struct Torques {
+    Vec3 on_i = Vec3::Zero(), on_j = Vec3::Zero();
   };
-  std::vector<Result> result;
+  std::vector<Torques> torques;
   // Gather lists (CSR): for particle p, entries [offset[p], offset[p+1]) hold 2*pair+role,
   // role 0 when p is the pair's i, 1 when it is j. Ordered by the partner's id (deterministic).
+  // Empty until prepare_gather builds them.
   std::vector<int> gather_offset, gather_entry;
   // True when that order is pair order for every particle (slots in id order): a pair loop
-  // that adds each pair to its particles as it goes then sums them in the gather's order.
+  // that adds each pair to its particles as it goes then sums them in the gather's order. Set
+  // at every build (check_pair_order), whether or not the lists are built.
   bool gather_in_pair_order = false;
 
   size_t size() const { return i.size(); }
@@ -59,6 +65,16 @@ struct NeighborSearch {
 
 // (Re)builds the per-particle gather lists of a pair list (id: the particles' ids by slot).
 void build_gather_lists(PairList& pairs, const std::vector<int>& id);
+
+// Sets pairs.gather_in_pair_order: whether each particle meets its partners in pair order by
+// ascending id (the gather lists' order), without building the lists.
+void check_pair_order(PairList& pairs, const std::vector<int>& id);
+
+// Before a step whose gather sums the pairs: the lists (if not built since the last rebuild)
+// and zero torques (if not held; a pair that does not touch keeps zero torques).
+void prepare_gather(PairList& pairs, const std::vector<int>& id);
+// Before a step with a force sink: frees the torques and the lists.
+void release_gather(PairList& pairs);
 
 // Wraps positions into the cell along periodic axes (fractional coordinates in [0, 1)).
 void wrap_positions(const PeriodicCell& cell, std::vector<Vec3>& x);
