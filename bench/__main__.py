@@ -180,7 +180,10 @@ def main(argv=None):
     out.update(ext_pps_1t=e1["pps"], ext_pps_2t=e2["pps"], ext_pps_1t_rolling_off=e1_off["pps"],
                ext_pps_1t_no_reorder=e1_noreorder["pps"], ext_pps_1t_sse2=e1_sse2["pps"],
                ext_pps_1t_sse2_all=[q["pps"] for q in runs_sse2], lanes_gain=e1["pps"] / e1_sse2["pps"],
-               ext_bytes_per_particle=e1["bytes_per_particle"], ext_ns_per_contact_step=e1["ns_per_contact_step"],
+               # Memory as the campaigns run (1 thread, creation order: the force sink, no per-pair
+               # torques or gather lists), and with the gather (reordered, or threads).
+               ext_bytes_per_particle=e1_noreorder["bytes_per_particle"],
+               ext_bytes_per_particle_gather=e1["bytes_per_particle"], ext_ns_per_contact_step=e1["ns_per_contact_step"],
                dt_s=e1["dt_s"], ext_run_1t=e1, ext_run_2t=e2,
                ext_pps_1t_all=[q["pps"] for q in runs1], ext_pps_2t_all=[q["pps"] for q in runs2],
                ext_jobs=jobs, ext_jobs_pps_1_all=[q for j in jobs for q in j["alone"]],

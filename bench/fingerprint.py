@@ -78,11 +78,17 @@ def main(argv=None):
     ap.add_argument("--against", default=None, help="fingerprints of another build to compare with")
     ap.add_argument("--kernel-isa", default=None, choices=("auto", "sse2", "avx2", "avx512"),
                     help="the pair kernel's instruction set in every case (builds from issue 13's lanes on)")
+    ap.add_argument("--skin-fraction", type=float, default=None,
+                    help="the Verlet skin in every case (to compare with a build of another default skin: "
+                         "the skin decides when positions are wrapped, hence round-off)")
     a = ap.parse_args(argv)
     from bench.__main__ import specimen
     fp = dict(engine=ee.__file__, compiler=getattr(ee._core, "compiler", "unknown"),
-              kernel_isa=a.kernel_isa or "default",
-              cases=fingerprints(dict(np.load(specimen())), {"kernel_isa": a.kernel_isa} if a.kernel_isa else {}))
+              kernel_isa=a.kernel_isa or "default", skin_fraction=a.skin_fraction or "default")
+    extra = {"kernel_isa": a.kernel_isa} if a.kernel_isa else {}
+    if a.skin_fraction is not None:
+        extra["skin_fraction"] = a.skin_fraction
+    fp["cases"] = fingerprints(dict(np.load(specimen())), extra)
     Path(a.out).write_text(json.dumps(fp, indent=1, sort_keys=True))
     if a.against:
         diff = differences(json.loads(Path(a.against).read_text())["cases"], fp["cases"])

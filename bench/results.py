@@ -75,8 +75,10 @@ def write_results(o, a, path):
         f"yade-batch `-j 2`; per repeat, the pair's sum over the mean of one job alone on each of the same two "
         f"CPUs, as the cores of a shared machine are not equally fast; median of "
         f"{_all_x(o.get('jobs_speedup_all', []))}): **{js:.2f}x** (target >= 1.9x: {_target(js >= 1.9)}).",
-        f"- Memory: **{o['ext_bytes_per_particle']:.0f} bytes per particle** (target <= 600: "
-        f"{_target(o['ext_bytes_per_particle'] <= 600)}).",
+        f"- Memory: **{o['ext_bytes_per_particle']:.0f} bytes per particle** as the campaigns run (1 thread, "
+        f"creation order: forces added in the pair loop; target <= 600: {_target(o['ext_bytes_per_particle'] <= 600)})"
+        + (f"; {o['ext_bytes_per_particle_gather']:.0f} B with the gather (reordered or threads: per-pair torques "
+           "and gather lists)" if "ext_bytes_per_particle_gather" in o else "") + ".",
         f"- Cost against N (1 thread, reordered, periodic replicas {o['scaling'][0]['n']} ... {o['largest_n']}, "
         f"fastest of {o.get('scaling_passes', 1)} passes per size): "
         f"exponent **{o['scaling_exponent']:.3f}** (target 1.00 +- 0.05: {_target(abs(o['scaling_exponent'] - 1) <= 0.05)}).",

@@ -25,6 +25,7 @@ compression-positive (the engine's convention).
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import signal
 import threading
@@ -35,6 +36,7 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from engine_ext import state_io
+from engine_ext.atomic_io import atomic_write_text
 
 CHECKPOINT_VERSION = 2     # 2: engine_ext.state_io file (1 was campaign 1's own npz layout)
 CONVENTIONS = ("units SI unless the column name says kPa; stresses and normal strains COMPRESSION-POSITIVE;",
@@ -177,6 +179,27 @@ def _log(msg, quiet):
         print(msg, flush=True)
 
 
+_OPTION_FIELDS = ("rolling", "twisting", "energy", "local_damping", "skin_fraction", "max_overlap_ratio", "threads",
+                  "reorder", "kernel_isa")
+
+
+def engine_options(sim) -> dict:
+    """The engine options a run used (what decides its round-off as well as its physics: the
+    skin, for one, sets when positions are wrapped), for the files the run writes."""
+    o = sim.options
+    return {k: getattr(o, k) for k in _OPTION_FIELDS if hasattr(o, k)}
+
+
+def _record_engine_options(summary_path: Path, sim) -> None:
+    """Adds 'engine_options' to a study's summary.json (left as it is when it has them)."""
+    if not summary_path.exists():
+        return
+    s = json.loads(summary_path.read_text(encoding="utf-8"))
+    if isinstance(s, dict) and "engine_options" not in s:
+        s["engine_options"] = engine_options(sim)
+        atomic_write_text(summary_path, json.dumps(s, indent=2, sort_keys=True, allow_nan=False))
+
+
 def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", quiet: bool = False,
         bridge=None) -> RunResult:
     """Runs `study` on `sim` into `outdir` (see the module docstring); returns the RunResult
@@ -302,11 +325,13 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
     elif stop == "terminated":
         _log(f"[{study.label}] SIGTERM: checkpoint kept at output {k}, rerun (or requeue) to resume", quiet)
     else:
-        state_io.save(outdir / "final_state.npz", sim.get_state(), meta={"what": f"final state of {study.label}"})
+        state_io.save(outdir / "final_state.npz", sim.get_state(),
+                      meta={"what": f"final state of {study.label}", "engine_options": engine_options(sim)})
     result = RunResult(sim=sim, rows=rows, stop=stop, outputs=k,
                        wall_time_s=wall_before + time.perf_counter() - t_run0,
                        resumed_from=resumed_from, checkpoint_kept=kept)
     result.summary = study.finish(outdir, result)
+    _record_engine_options(outdir / "summary.json", sim)
     if not kept and ck.exists():    # only once the outputs are written
         ck.unlink()
     if stop == "terminated":

@@ -43,8 +43,11 @@ def test_box_runs_paths_with_both_stresses_and_an_exact_volume(box_runs):
     output holds the wall-force stress and the inner cube's Love-Weber stress (named, with units);
     the box volume follows det F = 1 to 1e-12 at every output; the cell is F(t) H0 to 1e-12 at the
     end; at these quasi-static rates the wall-force mean stress equals the Love-Weber mean stress
-    of all contacts within 1 % of p'0 (equilibrium), and the inner cube's is within 25 % (a cube
-    of a few dozen particles)."""
+    of all contacts within 1 % of p'0 (equilibrium). The inner cube's mean stress (a few dozen
+    particles) is a sample, not a bound: over 300-particle specimens of seeds 3-6, made by two
+    builds, it was 7-93 % off p'. What holds exactly is that its terms, each a compressive contact
+    force times its arm, are a subset of the whole box's, all positive in the trace: so
+    0 < p_cube V_cube <= p' V, with V_cube = V / 8."""
     for key, (cfg, outdir) in box_runs.items():
         cols, header = _read(outdir)
         for name in ("p_wall_kPa", "szz_wall_kPa", "p_cube_kPa", "sxy_cube_kPa", "n_cube", "box_volume_rel"):
@@ -53,7 +56,8 @@ def test_box_runs_paths_with_both_stresses_and_an_exact_volume(box_runs):
         assert np.abs(cols["box_volume_rel"]).max() < 1e-12
         p0 = cols["p_kPa"][0]
         assert np.abs(cols["p_wall_kPa"] - cols["p_kPa"]).max() < 0.01 * p0
-        assert np.abs(cols["p_cube_kPa"] - cols["p_kPa"]).max() < 0.25 * p0 and cols["n_cube"].min() > 10
+        assert cols["p_cube_kPa"].min() > 0 and cols["n_cube"].min() > 10
+        assert (cols["p_cube_kPa"] <= 8.0 * cols["p_kPa"] * (1 + 1e-9)).all()
         st = state_io.load(outdir / "final_state.npz")[0]
         assert len(st["wall_spec"]) == 6 and set(st["wall_spec"][:, 0]) == {1.0}  # six cell faces
         spec = json.load(open(outdir / "summary.json"))

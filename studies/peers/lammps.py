@@ -133,7 +133,7 @@ def write_data(path, positions_m, radii_m, cell_H_m, density_kg_m3, triclinic: b
     return path
 
 
-def _setup(law: dict, data_file: str, dt_s: float, skin_fraction: float = 0.15, rolling: bool = True,
+def _setup(law: dict, data_file: str, dt_s: float, skin_fraction: float = 0.05, rolling: bool = True,
            twisting: bool = True) -> list:
     """The lines every deck starts with: SI units, the periodic specimen, the neighbour list with
     engine_ext's skin (skin_fraction of the diameter), the mapped law and the timestep.
@@ -161,7 +161,7 @@ _STRESS = ["compute stress all pressure NULL virial",
 
 
 def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, gamma_xy: float = 0.0,
-         frequency_hz: float = 5.0, skin_fraction: float = 0.15, thermo_every: int = 0,
+         frequency_hz: float = 5.0, skin_fraction: float = 0.05, thermo_every: int = 0,
          forces_dump: str | None = None, ly_m: float | None = None) -> str:
     """The input script: the specimen, the mapped law, `fix nve/sphere`, and a constant-volume
     simple shear xy = gamma_xy ly sin(2 pi f t) (`fix deform wiggle`, remap x) from t = 0.

@@ -40,7 +40,7 @@ def liggghts_available() -> bool:
 
 
 def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, gamma_xy: float = 0.0,
-         frequency_hz: float = 5.0, skin_fraction: float = 0.15, lx_m: float | None = None) -> str:
+         frequency_hz: float = 5.0, skin_fraction: float = 0.05, lx_m: float | None = None) -> str:
     """The LIGGGHTS input script for the same specimen and law constants as studies.peers.lammps.deck,
     in an orthogonal box (write_data(..., triclinic=False)); stress printed by thermo as the
     pressure tensor of the virial."""
