@@ -17,6 +17,7 @@ and bench/RESULTS.md.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
 import platform
@@ -66,10 +67,13 @@ def tiled(pack, reps):
     return np.vstack(xs), np.concatenate(rs), H * np.array(reps, float)[None, :]
 
 
-def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reorder=True, kernel_isa=None):
+def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reorder=True, kernel_isa=None,
+               skin_fraction=None):
     mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
                       mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
     opts = dict(rolling=rolling, threads=threads)
+    if skin_fraction is not None:  # bench.skin; otherwise the engine's default
+        opts["skin_fraction"] = skin_fraction
     if reorder:  # only then: builds before issue 13 (bench.compare_builds) have no such option
         opts["reorder"] = True
     if kernel_isa:  # likewise: builds before the four-lane kernel have no kernel_isa
@@ -88,7 +92,9 @@ def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reo
                 n_contacts=st["n_contacts"], ns_per_contact_step=wall / steps / max(1, st["n_contacts"]) * 1e9,
                 stress_kPa=(sim.stress_Pa() / 1e3).tolist(), Z=st["Z"],
                 volume_rel_change=sim.volume_m3 / abs(np.linalg.det(H)) - 1.0, phase_us_per_step=phase_us,
-                kernel_isa=getattr(sim.options, "kernel_isa", "n/a"))
+                kernel_isa=getattr(sim.options, "kernel_isa", "n/a"), skin_fraction=sim.options.skin_fraction,
+                positions_sha1=hashlib.sha1(np.ascontiguousarray(sim.positions_m).tobytes()).hexdigest()[:12],
+                stress_sha1=hashlib.sha1(np.ascontiguousarray(sim.stress_Pa()).tobytes()).hexdigest()[:12])
 
 
 def process_jobs(pack_path, steps, cpus, reorder=True):

@@ -14,7 +14,6 @@ liquefaction, once per skin and repeat, each in its own process: the campaign's 
 every engine_ext.options() it makes given the skin. Prints the path's wall time, its pair and
 integration phases, rebuilds, bytes per particle and the cycles to liquefaction."""
 import argparse
-import hashlib
 import json
 import os
 import subprocess
@@ -25,26 +24,14 @@ from pathlib import Path
 import numpy as np
 
 import engine_ext as ee
-from bench.__main__ import FREQ_HZ, GAMMA0, PARAMS, ROOT, specimen, tiled
-
-
-def _digest(a) -> str:
-    return hashlib.sha1(np.ascontiguousarray(a).tobytes()).hexdigest()[:12]
+from bench.__main__ import ROOT, engine_run, specimen, tiled
 
 
 def shear_run(x, r, H, skin, steps, threads=1, reorder=False) -> dict:
     """One timing run of the bench's shear at this skin."""
-    mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
-                      mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
-    sim = ee.simulation(x, r, H, material=mat, dt_s=-1.0,
-                        options=ee.options(rolling=True, threads=threads, reorder=reorder, skin_fraction=skin))
-    sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
-    sim.run(200)
-    t0 = time.perf_counter()
-    sim.run(steps)
-    wall = time.perf_counter() - t0
-    return dict(pps=len(r) * steps / wall, pairs_per_particle=sim.n_pairs / len(r), bytes_per_particle=sim.bytes / len(r),
-                rebuilds=sim.neighbor_rebuilds, positions=_digest(sim.positions_m), stress=_digest(sim.stress_Pa()))
+    q = engine_run(x, r, H, steps, threads, reorder=reorder, skin_fraction=skin)
+    return dict(pps=q["pps"], pairs_per_particle=q["n_pairs"] / q["n"], bytes_per_particle=q["bytes_per_particle"],
+                rebuilds=q["rebuilds"], positions=q["positions_sha1"], stress=q["stress_sha1"])
 
 
 def path_run(skin) -> dict:

@@ -361,6 +361,29 @@ def test_threads_and_resume_are_bitwise_reproducible(dense500):
     assert np.array_equal(x1, x2) and np.array_equal(s1, s2)
 
 
+def test_skin_changes_the_pair_list_and_memory_not_the_motion(dense500):
+    """Until the next rebuild the skin decides only which pairs within reach but apart the list
+    holds: 300 steps of CV shear with no rebuild after the first give bitwise the same positions,
+    velocities and forces at skin 0.15 and 0.05, with fewer pairs at 0.05. With one thread in id
+    order (forces added in the pair loop) the list holds no per-pair torques or gather lists; two
+    threads need them: exactly 48 + 8 B per pair and 4 B per particle (+ 4) more."""
+    out = {}
+    for skin in (0.15, 0.05):
+        for threads in (1, 2):
+            sim = _sim(dense500, threads=threads, skin_fraction=skin)
+            sim.set_strain_path(ee.strain_path(frequency_hz=20.0, ramp_cycles=0.0, gxy=0.01))
+            sim.run(300)
+            assert sim.neighbor_rebuilds == 1, "the premise: no rebuild after the first"
+            out[skin, threads] = (sim.positions_m, sim.velocities_m_per_s, sim.forces_N, sim.n_pairs, sim.bytes,
+                                  sim.n_particles)
+    for k in range(3):
+        assert np.array_equal(out[0.15, 1][k], out[0.05, 1][k]) and np.array_equal(out[0.15, 1][k], out[0.05, 2][k])
+    assert out[0.05, 1][3] < 0.9 * out[0.15, 1][3]
+    for skin in (0.15, 0.05):
+        m, n = out[skin, 1][3], out[skin, 1][5]
+        assert out[skin, 2][4] - out[skin, 1][4] == 56 * m + 4 * (n + 1)
+
+
 def test_rolling_off_costs_no_rolling_and_changes_the_result(dense500):
     """With rolling off, no contact carries a rolling moment; with it on, some do."""
     on, off = _sim(dense500, rolling=True), _sim(dense500, rolling=False)
