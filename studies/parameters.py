@@ -18,6 +18,14 @@ from typing import Any, Dict, Optional
 
 import engine_ext as ee
 
+# The Verlet skin of every specimen preparation (studies.specimen, studies.prepare, the pours of
+# campaign 2): 0.15 of the largest diameter, the engine's default when these procedures were
+# versioned. The skin decides when the cell wraps positions, hence round-off, and a stress-servoed
+# preparation turns round-off into another specimen (K0 0.613 -> 0.593 for the quick e = 0.79
+# specimen at 0.05). Pinned, a specimen stays a function of its key alone whatever the engine's
+# default (0.05 since issue 13's memory round; docs/performance.md, "The skin").
+PREPARATION_SKIN_FRACTION = 0.15
+
 
 @dataclasses.dataclass(frozen=True)
 class Campaign:

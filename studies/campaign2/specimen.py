@@ -166,7 +166,9 @@ def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False, diame
     Ew = E_pour * C.wall_young_Pa / C.young_Pa
     walls = [ee.plane_wall((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0),
              ee.plane_wall((0.0, 0.0, top0), (0.0, 0.0, -1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0)]
-    opts = ee.options(rolling=True, twisting=True, gravity_m_per_s2=(0.0, 0.0, -G_M_PER_S2), threads=int(threads))
+    from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
+    opts = ee.options(rolling=True, twisting=True, gravity_m_per_s2=(0.0, 0.0, -G_M_PER_S2), threads=int(threads),
+                      skin_fraction=PREPARATION_SKIN_FRACTION)
     sim = ee.simulation(x, r, np.diag([width_m, width_m, top0 + d]), material=material(E_pour, prep_mu), options=opts,
                         walls=walls, periodic=(True, True, False), steps_per_cycle_N=STEPS_PER_CYCLE_N)
     rec = dict(n_particles=n, width_m=width_m, seed=seed, young_Pa=young_Pa, wall_young_Pa=Ew, loose_top_m=top0,

@@ -84,7 +84,9 @@ def specimen_radii(camp: Campaign, n: int, seed: int, proc: Procedure = DEFAULT_
 
 
 def engine_options(local_damping: float, threads: int = 1):
-    return ee.options(rolling=True, twisting=True, local_damping=local_damping, threads=int(threads))
+    from studies.parameters import PREPARATION_SKIN_FRACTION
+    return ee.options(rolling=True, twisting=True, local_damping=local_damping, threads=int(threads),
+                      skin_fraction=PREPARATION_SKIN_FRACTION)
 
 
 def void_ratio(sim) -> float:
