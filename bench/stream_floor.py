@@ -1,51 +1,80 @@
-"""The floor a streamed pair list sets on the cost exponent (docs/performance.md, "Why the cost
-still grows with N"):
+"""What a pair list's memory traffic costs alone (docs/performance.md, "What streaming costs"):
 
-    /usr/bin/python3 -m bench.stream_floor [--sizes 2000,64000] [--sweeps 200] [--repeat 3]
+    /usr/bin/python3 -m bench.stream_floor [--tiles 1,1,1 4,4,2] [--sweeps 100] [--repeat 3]
 
-Compiles bench/native/pair_stream_floor.cpp (g++ -O2 -march=native) into bench/out/ and runs it at
-each size: a loop that does nothing but what any pair loop must do per Verlet pair and step, read
-the pair's identity and constants (24 B), read and write its history (72 B) and write its force
-(24 B), for 3.33 pairs per particle (the bench specimen at skin 0.05). Prints ns per pair, best of
---sweeps passes, for each size and repeat (the sizes alternate). The floor on the exponent from
-2000 to 64,000 is then log(t_64k / t_2k_engine) / log(32) + 1 for an engine whose 2000-particle cost
-per pair is t_2k_engine, should its 64,000-particle cost be this stream alone."""
+For each size (periodic replicas of the bench specimen, --tiles), builds the bench's shear scene
+with reordered particles, runs 50 steps and writes its pair list to bench/out/. Then
+bench/native/pair_stream_floor.cpp (g++ -O2 -march=native, built into bench/out/) walks that list
+doing only what any pair loop must per pair and step: stream its identity and constants, read
+and write its history, write its force and torques, and, in the second variant, read x, v and w
+of both particles through the list's indices. Prints ns per pair, best of --sweeps passes, per
+size and variant; the sizes alternate in each repeat. Against the engine's own pair phase per
+pair (bench/RESULTS.md, `sim.phase_times_s()`), this says how much of the engine's growth with N
+the traffic explains."""
 import argparse
 import re
 import subprocess
 from pathlib import Path
 
+import numpy as np
+
+import engine_ext as ee
+from bench.__main__ import FREQ_HZ, GAMMA0, PARAMS, specimen, tiled
+
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "bench" / "native" / "pair_stream_floor.cpp"
-EXE = ROOT / "bench" / "out" / "pair_stream_floor"
+OUT = ROOT / "bench" / "out"
+EXE = OUT / "pair_stream_floor"
 
 
 def build() -> Path:
-    EXE.parent.mkdir(parents=True, exist_ok=True)
+    OUT.mkdir(parents=True, exist_ok=True)
     if not EXE.exists() or EXE.stat().st_mtime < SRC.stat().st_mtime:
         subprocess.run(["g++", "-O2", "-march=native", "-o", str(EXE), str(SRC)], check=True)
     return EXE
 
 
-def ns_per_pair(n_particles: int, sweeps: int) -> float:
-    out = subprocess.run([str(build()), str(n_particles), str(sweeps)], check=True, capture_output=True,
-                         text=True).stdout
+def pair_file(tiles) -> Path:
+    """The reordered bench scene's pair list after 50 steps, as the C++ reads it."""
+    x, r, H = tiled(dict(np.load(specimen())), tiles)
+    mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
+                      mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
+    sim = ee.simulation(x, r, H, material=mat, options=ee.options(threads=1, reorder=True), dt_s=-1.0)
+    sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
+    sim.run(50)
+    st = sim.get_state()  # slots, as the engine holds them
+    ij = np.asarray(st["pair_ij"], dtype=np.int32)
+    path = OUT / f"pairs_{len(r)}.bin"
+    with open(path, "wb") as f:
+        np.array([len(r), len(ij)], dtype=np.int32).tofile(f)
+        ij.tofile(f)
+        (np.asarray(st["pair_flags"]) & 1).astype(np.int32).tofile(f)
+    return path
+
+
+def ns_per_pair(path: Path, sweeps: int, particle_reads: bool) -> float:
+    out = subprocess.run([str(build()), str(path), str(sweeps), "1" if particle_reads else "0"], check=True,
+                         capture_output=True, text=True).stdout
     return float(re.search(r"([0-9.]+) ns per pair", out).group(1))
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m bench.stream_floor", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--sizes", default="2000,64000")
-    ap.add_argument("--sweeps", type=int, default=200)
+    ap.add_argument("--tiles", nargs="+", default=["1,1,1", "4,4,2"], help="replicas per size, e.g. 1,1,1 4,4,2")
+    ap.add_argument("--sweeps", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args(argv)
-    sizes = [int(s) for s in a.sizes.split(",")]
-    if any(n < 10 for n in sizes) or a.sweeps < 1 or a.repeat < 1:
-        ap.error("--sizes must be >= 10 particles each, --sweeps and --repeat >= 1")
+    tiles = [tuple(int(t) for t in s.split(",")) for s in a.tiles]
+    if any(len(t) != 3 or min(t) < 1 for t in tiles) or a.sweeps < 1 or a.repeat < 1:
+        ap.error("--tiles takes triples of positive integers; --sweeps and --repeat must be >= 1")
+    files = {t: pair_file(t) for t in tiles}
     for k in range(a.repeat):
-        row = {n: ns_per_pair(n, a.sweeps) for n in sizes}
-        print(f"[stream_floor] repeat {k + 1}/{a.repeat}: " + ", ".join(f"N = {n}: {t:.2f} ns per pair"
-                                                                       for n, t in row.items()), flush=True)
+        cells = []
+        for t, path in files.items():
+            n = 2000 * t[0] * t[1] * t[2]
+            cells.append(f"N = {n}: {ns_per_pair(path, a.sweeps, False):.2f} ns streams only, "
+                         f"{ns_per_pair(path, a.sweeps, True):.2f} ns with particle reads")
+        print(f"[stream_floor] repeat {k + 1}/{a.repeat}: " + "; ".join(cells), flush=True)
 
 
 if __name__ == "__main__":
