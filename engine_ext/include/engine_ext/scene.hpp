@@ -31,10 +31,11 @@ struct Options {
   Vec3 gravity_m_per_s2 = Vec3::Zero();  // only scenes that pour use it; part of the exact state
   double local_damping = 0.0;     // Cundall non-viscous damping (preparation only)
   // Verlet skin, in units of the largest diameter. 0.05 rather than 0.15: 3.33 instead of 4.11
-  // pairs per particle, so 1.03x faster at 2000 particles and 1.13-1.21x at 16,000, and 598
-  // instead of 694 B per particle; rebuilds stay < 0.3 % of a campaign-1 path (131 against 62 in
-  // 524k steps). It changes when the cell wraps the positions, so round-off, not the physics
-  // (docs/performance.md, "Skin").
+  // pairs per particle, so the bench shear runs 1.03-1.17x faster at 2000 particles and
+  // 1.07-1.21x at 16,000 (a campaign-1 path at most 1.05x), and 598 instead of 694 B per
+  // particle; rebuilds stay < 0.3 % of a campaign-1 path (131 against 62 in 524k steps). It
+  // changes when the cell wraps the positions, so round-off, not the physics; specimen
+  // preparations keep 0.15 (docs/performance.md, "The skin").
   double skin_fraction = 0.05;
   double max_overlap_ratio = 0.2; // s_n/d above this stops the run as unstable
   int threads = 1;
