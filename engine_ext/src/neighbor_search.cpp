@@ -158,19 +158,18 @@ void build_gather_lists(PairList& pairs, const std::vector<int>& id) {
   // then independent of the slot order. (In id-ordered slots this is already the order, as
   // the pairs are sorted by (i, j) and i < j.)
   auto partner = [&](int e) { return id[(e & 1) ? pairs.i[e >> 1] : pairs.j[e >> 1]]; };
-  bool swapped = false;
   for (size_t q = 0; q < n; ++q) {
     int* b = pairs.gather_entry.data() + pairs.gather_offset[q];
     int* e = pairs.gather_entry.data() + pairs.gather_offset[q + 1];
     for (int* a = b + 1; a < e; ++a)  // insertion sort: a dozen entries, mostly in order
-      for (int* c = a; c > b && partner(c[-1]) > partner(c[0]); --c) { std::swap(c[-1], c[0]); swapped = true; }
+      for (int* c = a; c > b && partner(c[-1]) > partner(c[0]); --c) std::swap(c[-1], c[0]);
   }
-  pairs.gather_in_pair_order = !swapped;
+  check_pair_order(pairs, id);  // the one definition of "the sort had nothing to do"
 }
 
 void check_pair_order(PairList& pairs, const std::vector<int>& id) {
-  // The partner id each particle met last in pair order; in order iff they never decrease (what
-  // build_gather_lists' sort finds when it swaps nothing).
+  // The partner id each particle met last in pair order; in order iff they never decrease, that
+  // is iff build_gather_lists' sort by partner id leaves every particle's entries as they are.
   std::vector<int> last(id.size(), -1);
   bool in_order = true;
   for (size_t p = 0; p < pairs.size() && in_order; ++p) {

@@ -477,7 +477,7 @@ void load_state(Simulation& s, const StateMap& state) {
     pr.torques.resize(m);
     for (long p = 0; p < m; ++p) pr.torques[p] = PairList::Torques{ti[p], tj[p]};
   }
-  build_gather_lists(pr, P.id);
+  check_pair_order(pr, P.id);  // the lists: prepare_gather, if a step gathers
   const auto x_build = R.vec3s("x_at_build_m", n);
   const Mat3 H_build_inv = R.mat3("H_at_build_inv");
   const long rebuilds = R.i("neighbor_rebuilds");

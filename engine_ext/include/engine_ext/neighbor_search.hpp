@@ -63,7 +63,8 @@ struct NeighborSearch {
   size_t bytes() const { return x_at_build.capacity() * sizeof(Vec3); }
 };
 
-// (Re)builds the per-particle gather lists of a pair list (id: the particles' ids by slot).
+// (Re)builds the per-particle gather lists of a pair list (id: the particles' ids by slot), and
+// sets gather_in_pair_order (check_pair_order).
 void build_gather_lists(PairList& pairs, const std::vector<int>& id);
 
 // Sets pairs.gather_in_pair_order: whether each particle meets its partners in pair order by
