@@ -81,7 +81,8 @@ def write_results(o, a, path):
            "and gather lists)" if "ext_bytes_per_particle_gather" in o else "") + ".",
         f"- Cost against N (1 thread, reordered, periodic replicas {o['scaling'][0]['n']} ... {o['largest_n']}, "
         f"fastest of {o.get('scaling_passes', 1)} passes per size): "
-        f"exponent **{o['scaling_exponent']:.3f}** (target 1.00 +- 0.05: {_target(abs(o['scaling_exponent'] - 1) <= 0.05)}).",
+        f"exponent **{o['scaling_exponent']:.3f}** (target 1.00 +- 0.05: {_target(abs(o['scaling_exponent'] - 1) <= 0.05)}; "
+        "why it grows: docs/performance_scaling.md, `/usr/bin/python3 -m bench.cold_cache`).",
         f"- Lane pair loop ({o['machine'].get('kernel_isa_auto', 'sse2')}) / one contact at a time (sse2), 1 thread "
         f"(medians): {o.get('lanes_gain', float('nan')):.2f}x; the motion is bitwise the same (bench.fingerprint).",
         f"- Reordering: {o['reorder_gain_2k']:.2f}x at {o['n_particles']} particles (medians), "

@@ -1,4 +1,4 @@
-"""What a pair list's memory traffic costs alone (docs/performance.md, "What streaming costs"):
+"""What a pair list's memory traffic costs alone (docs/performance_scaling.md):
 
     /usr/bin/python3 -m bench.stream_floor [--tiles 1,1,1 4,4,2] [--sweeps 100] [--repeat 3]
 
