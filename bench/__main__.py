@@ -67,8 +67,8 @@ def tiled(pack, reps):
     return np.vstack(xs), np.concatenate(rs), H * np.array(reps, float)[None, :]
 
 
-def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reorder=True, kernel_isa=None,
-               skin_fraction=None):
+def bench_scene(x, r, H, threads, rolling=True, dt_s=-1.0, reorder=True, kernel_isa=None, skin_fraction=None):
+    """The bench's scene: its material and its CV cyclic shear (gamma_xy = GAMMA0 at FREQ_HZ)."""
     mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
                       mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
     opts = dict(rolling=rolling, threads=threads)
@@ -80,6 +80,13 @@ def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reo
         opts["kernel_isa"] = kernel_isa
     sim = ee.simulation(x, r, H, material=mat, options=ee.options(**opts), dt_s=dt_s)
     sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
+    return sim
+
+
+def engine_run(x, r, H, steps, threads, rolling=True, dt_s=-1.0, warmup=200, reorder=True, kernel_isa=None,
+               skin_fraction=None):
+    sim = bench_scene(x, r, H, threads, rolling=rolling, dt_s=dt_s, reorder=reorder, kernel_isa=kernel_isa,
+                      skin_fraction=skin_fraction)
     sim.run(warmup)
     phases0 = dict(sim.phase_times_s()) if hasattr(sim, "phase_times_s") else {}  # older builds have none
     t0 = time.perf_counter()

@@ -22,16 +22,11 @@ import argparse
 
 import numpy as np
 
-import engine_ext as ee
-from bench.__main__ import FREQ_HZ, GAMMA0, PARAMS, specimen, tiled
+from bench.__main__ import bench_scene, specimen, tiled
 
 
 def scene(tiles):
-    x, r, H = tiled(dict(np.load(specimen())), tiles)
-    mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
-                      mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
-    sim = ee.simulation(x, r, H, material=mat, options=ee.options(threads=1, reorder=True), dt_s=-1.0)
-    sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
+    sim = bench_scene(*tiled(dict(np.load(specimen())), tiles), threads=1)
     sim.run(200)  # engine_run's warm-up
     return sim
 

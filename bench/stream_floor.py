@@ -18,8 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-import engine_ext as ee
-from bench.__main__ import FREQ_HZ, GAMMA0, PARAMS, specimen, tiled
+from bench.__main__ import bench_scene, specimen, tiled
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "bench" / "native" / "pair_stream_floor.cpp"
@@ -37,10 +36,7 @@ def build() -> Path:
 def pair_file(tiles) -> Path:
     """The reordered bench scene's pair list after 50 steps, as the C++ reads it."""
     x, r, H = tiled(dict(np.load(specimen())), tiles)
-    mat = ee.material(young_Pa=PARAMS["young_Pa"], density_kg_m3=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
-                      mu_rolling=PARAMS["mu_rolling"], restitution=PARAMS["restitution"])
-    sim = ee.simulation(x, r, H, material=mat, options=ee.options(threads=1, reorder=True), dt_s=-1.0)
-    sim.set_strain_path(ee.strain_path(frequency_hz=FREQ_HZ, ramp_cycles=0.0, gxy=GAMMA0))
+    sim = bench_scene(x, r, H, threads=1)
     sim.run(50)
     st = sim.get_state()  # slots, as the engine holds them
     ij = np.asarray(st["pair_ij"], dtype=np.int32)
