@@ -5,7 +5,7 @@
         [--steps 400] [--repeat 2]
 
 For each size (periodic replicas of the bench specimen, --tiles), the bench's shear scene with
-reordered particles on one thread (bench.__main__.engine_run's material, load and warm-up) runs
+reordered particles on one thread (bench.__main__.bench_scene, and engine_run's warm-up) runs
 its steps one call at a time, in blocks that alternate --repeat times:
 - warm: the steps follow one another, as in any run;
 - cold, for each --flush-mb size F: before each step the process writes a buffer of F MB, which
