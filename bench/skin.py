@@ -105,9 +105,7 @@ def main(argv=None):
                       f"{q['rebuild_s']:.2f} s), {q['pairs_per_particle']:.3f} pairs and {q['bytes_per_particle']:.0f} B "
                       f"per particle, liquefied after {q['cycles']} cycles", flush=True)
     else:
-        pack = dict(np.load(specimen()))
-        tiles = tuple(int(t) for t in a.tiles.split(","))
-        x, r, H = tiled(pack, tiles) if tiles != (1, 1, 1) else (pack["positions_m"], pack["radii_m"], pack["cell_H_m"])
+        x, r, H = tiled(dict(np.load(specimen())), tuple(int(t) for t in a.tiles.split(",")))  # 1,1,1: the specimen
         for k in range(a.repeat):
             for s in skins:
                 runs[s].append(shear_run(x, r, H, s, a.steps, a.threads, a.reorder))

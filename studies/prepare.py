@@ -18,6 +18,7 @@ import time
 import numpy as np
 
 import engine_ext as ee
+from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
 
 
 def random_cloud(n: int, radii_m, solid_fraction: float = 0.30, seed: int = 0, max_tries: int = 2000):
@@ -142,7 +143,6 @@ def make_specimen(n: int = 2000, diameter_m: float = 1.8e-3, young_Pa: float = 1
     x, r, H = random_cloud(n, radii, seed=seed)
     mat = ee.material(density_kg_m3=density_kg_m3, young_Pa=young_Pa, restitution=restitution,
                       stiffness_ratio=1.0, mu=mu_compaction, mu_rolling=mu_rolling)
-    from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
     opt = ee.options(rolling=True, twisting=True, local_damping=local_damping, threads=threads,
                      skin_fraction=PREPARATION_SKIN_FRACTION)
     if box_wall_young_Pa is None:

@@ -26,6 +26,7 @@ import engine_ext as ee
 from studies import REPO_ROOT
 from studies import specimen as S
 from studies import specimen_io
+from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
 from studies.campaign2.config import C, CUBE_M, P0_PA, STEPS_PER_CYCLE_N, material
 from studies.specimen import cached
 
@@ -166,7 +167,6 @@ def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False, diame
     Ew = E_pour * C.wall_young_Pa / C.young_Pa
     walls = [ee.plane_wall((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0),
              ee.plane_wall((0.0, 0.0, top0), (0.0, 0.0, -1.0), young_Pa=Ew, mu=0.0, mu_rolling=0.0)]
-    from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
     opts = ee.options(rolling=True, twisting=True, gravity_m_per_s2=(0.0, 0.0, -G_M_PER_S2), threads=int(threads),
                       skin_fraction=PREPARATION_SKIN_FRACTION)
     sim = ee.simulation(x, r, np.diag([width_m, width_m, top0 + d]), material=material(E_pour, prep_mu), options=opts,

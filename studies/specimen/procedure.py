@@ -17,7 +17,7 @@ from engine_ext import state_io
 from engine_ext.atomic_io import atomic_savez
 
 from studies import inertial
-from studies.parameters import Campaign
+from studies.parameters import PREPARATION_SKIN_FRACTION, Campaign
 from studies.specimen.cache import SpecimenCache
 
 PROCEDURE = "studies.specimen.k0_compaction_friction_search"
@@ -84,7 +84,6 @@ def specimen_radii(camp: Campaign, n: int, seed: int, proc: Procedure = DEFAULT_
 
 
 def engine_options(local_damping: float, threads: int = 1):
-    from studies.parameters import PREPARATION_SKIN_FRACTION
     return ee.options(rolling=True, twisting=True, local_damping=local_damping, threads=int(threads),
                       skin_fraction=PREPARATION_SKIN_FRACTION)
 
