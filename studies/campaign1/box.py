@@ -42,7 +42,18 @@ COLUMNS = ([Column(f"s{c}_wall_kPa", "kPa", f"wall-force stress sigma_{c}: -(1/V
                      "the central half of the box along each edge, over the cube's volume)") for c, _, _ in _COMPONENTS]
            + [Column("p_cube_kPa", "kPa", "mean Love-Weber stress of the inner cube"),
               Column("n_cube", "-", "particles in the inner cube"),
-              Column("box_volume_rel", "-", "V / (det F V0) - 1: the box volume against the prescribed path")])
+              Column("box_volume_rel", "-", "V / (det F V0) - 1: the box volume against the prescribed path")]
+           # appended by issue 27 (the columns above keep their places)
+           + [Column(f"s{c}_cube9_kPa", "kPa", f"Love-Weber sigma_{c} of the thesis's measurement cube (centres in "
+                     "fractional 0.05-0.95 of each edge: the central 9 mm of a 10 mm box)") for c, _, _ in _COMPONENTS]
+           + [Column("p_cube9_kPa", "kPa", "mean Love-Weber stress of the measurement cube"),
+              Column("dissipated_J_m3", "J/m3", "contact dissipation since the start of the path (normal damping, "
+                     "sliding, rolling; engine energy bookkeeping) over the initial box volume"),
+              Column("boundary_work_J_m3", "J/m3", "work done on the particles by the walls since the start of the "
+                     "path (engine bookkeeping) over the initial box volume")]
+           + [Column(f"Fdel_{i}{j}", "-", f"delivered deformation gradient F[{i},{j}] of the measurement cube's "
+                     "particles: the product of the best-fit affine increments between outputs "
+                     "(studies.campaign1.delivered)") for i in range(3) for j in range(3)])
 
 
 def box_specimen_file(cache, n, seed):
@@ -81,8 +92,45 @@ def box_specimen(n, seed, cache, threads=1, quiet=False):
                             "campaign1_specimen")
 
 
-def measure_row(sim, V0_m3):
-    """The box columns (COLUMNS) now. The strain paths are isochoric: det F = 1."""
+CUBE9 = ((0.05, 0.05, 0.05), (0.95, 0.95, 0.95))
+_DISSIPATION = ("dissipated_normal_J", "dissipated_sliding_J", "dissipated_rolling_J")
+
+
+class DeliveredTracker:
+    """The measurement cube's particles (fixed at the start of the path) and the product of
+    the best-fit affine increments of their positions between outputs: the strain the walls
+    deliver to the interior. Its state is JSON-able, so that a resumed run goes on with it."""
+
+    def __init__(self, sim=None):
+        self.F = np.eye(3)
+        self.ids = self.x = None
+        if sim is not None:
+            x = np.asarray(sim.positions_m)
+            s = np.linalg.solve(np.asarray(sim.cell_H_m), x.T).T
+            lo, hi = CUBE9
+            self.ids = np.nonzero(np.all((s >= lo) & (s < hi), axis=1))[0]
+            self.x = x[self.ids].copy()
+
+    def update(self, sim):
+        from studies.campaign1.delivered import affine_fit
+        x = np.asarray(sim.positions_m)[self.ids]
+        self.F = (np.eye(3) + affine_fit(self.x, x)) @ self.F
+        self.x = x.copy()
+        return self.F
+
+    def state(self):
+        return dict(F=self.F.tolist(), ids=self.ids.tolist(), x=self.x.tolist())
+
+    @classmethod
+    def from_state(cls, d):
+        t = cls()
+        t.F, t.ids, t.x = np.asarray(d["F"], float), np.asarray(d["ids"], int), np.asarray(d["x"], float)
+        return t
+
+
+def measure_row(sim, V0_m3, tracker=None, energy0=None):
+    """The box columns (COLUMNS) now. The strain paths are isochoric: det F = 1. tracker: a
+    DeliveredTracker (advanced here); energy0: the engine energy dict at the path's start."""
     wall = np.asarray(sim.boundary_stress_Pa())
     cube = sim.region_stress(*INNER_CUBE)
     sc = np.asarray(cube["stress_Pa"])
@@ -90,7 +138,41 @@ def measure_row(sim, V0_m3):
     row = [wall[i, j] / 1e3 for _, i, j in _COMPONENTS] + [np.trace(wall) / 3e3]
     row += [sc[i, j] / 1e3 for _, i, j in _COMPONENTS] + [np.trace(sc) / 3e3, float(cube["n_particles"])]
     row.append(sim.volume_m3 / V0_m3 - 1.0)
+    c9 = np.asarray(sim.region_stress(*CUBE9)["stress_Pa"])
+    c9 = 0.5 * (c9 + c9.T)
+    row += [c9[i, j] / 1e3 for _, i, j in _COMPONENTS] + [np.trace(c9) / 3e3]
+    en = sim.energy()
+    e0 = energy0 or {k: 0.0 for k in en}
+    row += [sum(en[k] - e0[k] for k in _DISSIPATION) / V0_m3, (en["boundary_work_J"] - e0["boundary_work_J"]) / V0_m3]
+    F = tracker.update(sim) if tracker is not None else np.full((3, 3), np.nan)
+    row += [float(F[i, j]) for i in range(3) for j in range(3)]
     return row
+
+
+MIN_WIDTH_D = 6.0      # a deformed box narrower than this (face to face) would push walls through centres
+
+
+def check_amplitudes(H0_m, amp, frequency_hz, diameter_m, ramp_cycles=0.0):
+    """Refuses (ValueError, one line) a path whose full amplitude would bring two opposite faces
+    of the deformed box closer than MIN_WIDTH_D diameters: walls that close in further than
+    that cross the centres of the particle layers between them."""
+    from studies.campaign1.paths import deformation_formula
+    H0 = np.asarray(H0_m, float)
+    worst, where = np.inf, None
+    for t in np.linspace(0.0, 1.0 / frequency_hz, 73):
+        H = deformation_formula(amp, frequency_hz, 0.0, t) @ H0
+        V = abs(np.linalg.det(H))
+        for k in range(3):
+            a, b = H[:, (k + 1) % 3], H[:, (k + 2) % 3]
+            w = V / np.linalg.norm(np.cross(a, b)) / diameter_m
+            if w < worst:
+                worst, where = w, k
+    if worst < MIN_WIDTH_D:
+        big = max(amp, key=lambda c: amp[c])
+        raise ValueError(f"amplitude {big} = {amp[big]:g}: the box would narrow to {worst:.2f} d across axis "
+                         f"{'xyz'[where]} at full amplitude; allowed: amplitudes that keep every face-to-face width "
+                         f">= {MIN_WIDTH_D:g} d (walls would cross particle centres)")
+    return worst
 
 
 LAYER_BIN_D = 0.25     # width of the wall-distance bins, in mean diameters

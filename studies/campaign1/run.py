@@ -25,9 +25,12 @@ class PathStudy(runner.Study):
     walls (cfg['boundary'] == 'box') the rows also hold the wall-force stress, the inner cube's
     Love-Weber stress and the box volume against det F (studies.campaign1.box)."""
 
-    def __init__(self, cfg, spec_path, spec_sha, e_spec, warn_e=None, figures=True, quiet=False, t_wall0=None):
+    def __init__(self, cfg, spec_path, spec_sha, e_spec, warn_e=None, figures=True, quiet=False, t_wall0=None,
+                 walled=False):
         self.cfg, self.spec_path, self.spec_sha, self.e_spec, self.warn_e = cfg, spec_path, spec_sha, e_spec, warn_e
-        self.box = cfg.get("boundary", "periodic") == "box"
+        # the box measures for the box boundary, and for a --specimen FILE of six walls
+        self.box = cfg.get("boundary", "periodic") == "box" or bool(walled)
+        self.tracker, self.energy0 = None, None
         self.columns = COLUMNS + (box.COLUMNS if self.box else [])
         self.figures, self.quiet = figures, quiet
         self.t_wall0 = time.perf_counter() if t_wall0 is None else t_wall0   # the whole run, specimen included
@@ -50,16 +53,24 @@ class PathStudy(runner.Study):
         self.H0 = np.asarray(sim.cell_H_m).copy()
         self.p0_Pa = float(np.trace(np.asarray(sim.stress_Pa())) / 3.0)
         self.V0_m3 = float(sim.volume_m3)
+        self.energy0 = dict(sim.energy())
+        if self.box:
+            self.tracker = box.DeliveredTracker(sim)
 
     def state(self):
         d = dict(H0=self.H0.tolist(), p0_Pa=self.p0_Pa, roses=self.roses, pt=self.pt.to_json(), config=self.cfg,
                  e_interior=self.e_interior, n_interior=self.n_interior)
+        d["energy0"] = self.energy0
         if self.box:
             d["V0_m3"] = self.V0_m3
+            d["tracker"] = self.tracker.state()
         return d
 
     def restore(self, st):
         self.V0_m3 = float(st.get("V0_m3", 0.0))
+        self.energy0 = st.get("energy0")
+        if self.box:
+            self.tracker = box.DeliveredTracker.from_state(st["tracker"]) if "tracker" in st else None
         self.H0 = np.asarray(st["H0"], dtype=float)
         self.e_interior, self.n_interior = st.get("e_interior"), st.get("n_interior")
         self.p0_Pa = float(st["p0_Pa"])
@@ -81,7 +92,7 @@ class PathStudy(runner.Study):
 
     def measure(self, sim):
         row = measure_row(sim, self.H0_inv, self.p0_Pa, self.f)
-        return row + box.measure_row(sim, self.V0_m3) if self.box else row
+        return row + box.measure_row(sim, self.V0_m3, self.tracker, self.energy0) if self.box else row
 
     def after_output(self, sim, k, rows, stop):
         if k == 0:
@@ -114,6 +125,9 @@ class PathStudy(runner.Study):
                             res.wall_time_s, self.spec_path, self.spec_sha, resumed, self.outputs_per_cycle,
                             time.perf_counter() - self.t_wall0)
         s["boundary"] = "six_walls" if self.box else "periodic"
+        s["energy_J"] = dict(start=self.energy0, end=dict(sim.energy()), volume_m3=float(sim.volume_m3),
+                             note="engine energy bookkeeping (totals since the specimen's start of the path: "
+                                  "start is the path's t = 0); dissipation = the dissipated_* terms' growth")
         s["preparation"] = self.preparation
         s["e_global"], s["e_interior"], s["n_interior"] = self.e_spec, self.e_interior, self.n_interior
         s["e_interior_definition"] = ("the central half of the cell along each edge (fractional coordinates "
@@ -153,13 +167,16 @@ def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=Non
                   f"e = {cfg['e_label']:g} by {abs(e_spec - cfg['e_label']):.4f} (> {E_TOLERANCE:g}): e = "
                   f"{cfg['e_label']:g} is only a label of this run")
         log("[warning] " + warn_e, quiet)
+    if not all(spec.periodic):
+        box.check_amplitudes(spec.cell_H_m, cfg["amplitudes"], cfg["frequency_hz"], float(2 * np.mean(spec.radii_m)))
     sim = make_simulation(spec, state0, cfg["threads"])
     if not initial_history:
         st = sim.get_state()
         for k in ("pair_tangential_force_N", "pair_rolling_moment_Nm"):
             st[k] = np.zeros_like(np.asarray(st[k]))
         sim.set_state(st)
-    study = PathStudy(cfg, spec_path, spec_sha, e_spec, warn_e, figures, quiet, t_wall0)
+    study = PathStudy(cfg, spec_path, spec_sha, e_spec, warn_e, figures, quiet, t_wall0,
+                      walled=not all(spec.periodic))
     study.outdir = Path(out_root) / cfg["label"]
     study.preparation = preparation_record(spec)
     f, T_out, dt = cfg["frequency_hz"], cfg["output_interval_s"], float(sim.dt_s)

@@ -1,0 +1,238 @@
+"""The report of the thesis-box study (issue 27): results/campaign1_box/report.json, tables.md
+and the figures, from the specimens' reports, the delivered-strain table and the runs' own
+files (summary.json, timeseries.csv). Nothing here runs the engine.
+
+    /usr/bin/python3 -m studies.campaign1.box_report [--size quick]
+
+NDE three ways (W / p'0, W = int sigma' : d eps, Eq. 2.2), each at initial liquefaction (or at
+the end of a run that did not liquefy, then marked as a bound):
+- nominal: the measurement cube's stress against the nominal strain (the walls' F), as the
+  thesis computes it; in the periodic cell the cell's stress against the cell's F;
+- delivered: the cube's stress against the cube's delivered F (the product of the best-fit
+  affine increments between outputs); in the periodic cell, where the particles follow the
+  cell's F on average, the nominal value (the delivered-strain table gives the ratio);
+- dissipation: the contact dissipation of the engine's energy bookkeeping (normal damping,
+  sliding, rolling) per unit volume.
+RNDE = NDE / NDE of SHV at the same e, boundary and size."""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from engine_ext.atomic_io import atomic_write_text
+
+from studies.campaign1 import box_study, delivered
+from studies.campaign1.thesis_specimen import THESIS_EDGE_M
+from studies.parameters import THESIS
+
+OUT = box_study.OUT
+# the thesis's cycles to liquefaction, read off its appendix II figures (Fig. A.19-A.27) as
+# windows, at e = 0.75 (issue 27's table)
+THESIS_CYCLES_E075 = {"Rayleigh_RSN0": (12, 14), "Rayleigh_RSN0.25": (12, 14), "Rayleigh_RSN1": (12, 14),
+                      "Rayleigh_RSN4": (19, 21), "Love_AR0.25": (71, 73), "Love_AR1": (60, 62), "Love_AR4": (65, 67),
+                      "SHH": (76, 78), "SHV": (71, 73)}
+
+
+def read_series(path):
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
+    head, body = rows[0], np.asarray(rows[1:], dtype=float)
+    return {h: body[:, k] for k, h in enumerate(head)}
+
+
+def _tensor(c, prefix, suffix):
+    n = len(c["t_s"])
+    s = np.zeros((n, 3, 3))
+    for name, i, j in (("xx", 0, 0), ("yy", 1, 1), ("zz", 2, 2), ("xy", 0, 1), ("yz", 1, 2), ("zx", 2, 0)):
+        s[:, i, j] = s[:, j, i] = c[f"{prefix}{name}{suffix}"]
+    return s
+
+
+def nominal_F(c):
+    n = len(c["t_s"])
+    F = np.tile(np.eye(3), (n, 1, 1))
+    F[:, 0, 0], F[:, 1, 1], F[:, 2, 2] = np.exp(-c["exx"]), np.exp(-c["eyy"]), np.exp(-c["ezz"])
+    F[:, 1, 0], F[:, 1, 2], F[:, 0, 2] = c["gxy"], c["gyz"], c["gzx"]
+    return F
+
+
+def nde_three_ways(run_dir):
+    """{nominal, delivered, dissipation, engine} NDE at the run's last output, and p'0 (kPa)."""
+    run_dir = Path(run_dir)
+    s = json.loads((run_dir / "summary.json").read_text())
+    c = read_series(run_dir / "timeseries.csv")
+    out = dict(engine=float(c["NDE"][-1]))
+    if "p_cube9_kPa" in c:
+        sig = _tensor(c, "s", "_cube9_kPa")
+        p0 = float(c["p_cube9_kPa"][0])
+        out["nominal"] = float(delivered.nde_from_rows(c["t_s"], sig, nominal_F(c), p0)[-1])
+        Fd = np.stack([np.stack([c[f"Fdel_{i}{j}"] for j in range(3)], -1) for i in range(3)], -2)
+        out["delivered"] = float(delivered.nde_from_rows(c["t_s"], sig, Fd, p0)[-1])
+        out["dissipation"] = float(c["dissipated_J_m3"][-1] / (p0 * 1e3))
+        out["p0_kPa"] = p0
+    else:
+        sig = _tensor(c, "s", "_kPa")
+        p0 = float(c["p_kPa"][0])
+        out["nominal"] = float(delivered.nde_from_rows(c["t_s"], sig, nominal_F(c), p0)[-1])
+        out["delivered"] = out["nominal"]
+        en = s.get("energy_J")
+        if en:
+            keys = ("dissipated_normal_J", "dissipated_sliding_J", "dissipated_rolling_J")
+            D = sum(en["end"][k] - en["start"][k] for k in keys) / en["volume_m3"]
+            out["dissipation"] = float(D / (p0 * 1e3))
+        else:
+            out["dissipation"] = None
+        out["p0_kPa"] = p0
+    out["liquefied"] = bool(s["liquefied"])
+    out["cycles"] = float(s["cycles_to_liquefaction"] if s["liquefied"] else s["cycles_run"])
+    return out, s, c
+
+
+def runs(size):
+    root = OUT / "runs"
+    found = []
+    for boundary, sub in (("six_walls", f"{size}_six_walls"), ("periodic", f"{size}_periodic")):
+        for d in sorted((root / sub).glob("*/summary.json")):
+            nde, s, c = nde_three_ways(d.parent)
+            found.append(dict(boundary=boundary, size=size, dir=str(d.parent.relative_to(OUT)), path=s["path"],
+                              e_label=s["e"], n=int(s["n_particles"]), nde=nde, series=c, summary=s))
+    return found
+
+
+def with_rnde(found):
+    out = []
+    for r in found:
+        ref = next((x for x in found if x["boundary"] == r["boundary"] and x["e_label"] == r["e_label"]
+                    and x["path"] == "SHV"), None)
+        rn = {}
+        for way in ("nominal", "delivered", "dissipation"):
+            a, b = r["nde"].get(way), None if ref is None else ref["nde"].get(way)
+            rn[way] = a / b if a is not None and b else None
+        r["rnde"] = rn
+        r["rnde_bound"] = None if ref is None else ("exact" if r["nde"]["liquefied"] and ref["nde"]["liquefied"]
+                                                    else "bound: one of the two runs did not liquefy")
+        out.append(r)
+    return out
+
+
+def specimen_rows(size):
+    rows = {}
+    for label in box_study.box_specimens(size):
+        rep = box_study.box_report(size, label)
+        rg = rep["regions"]
+        e = rep["recipe"]["e_label"]
+        rows[f"{size}_{label}"] = dict(label=label, knob=rep["search"]["knob"],
+            n=rg["box"]["n"], box_edge_m=rep["recipe"]["edge_m"], e_box=rg["box"]["e"], e_cube=rg["cube"]["e"],
+            e_wall_layers=rg["wall_layers"]["e"], K0_cube=rg["cube"]["K0"], p_cube_kPa=rg["cube"]["p_kPa"],
+            K0_box=rg["box"]["K0"], p_box_kPa=rg["box"]["p_kPa"],
+            Z_cube=rg["cube"]["Z"], Zm_cube=rg["cube"]["Zm"], rattlers_cube=rg["cube"]["rattlers"],
+            Phi_d_cube=rg["cube"]["Phi_d"], Z_box=rg["box"]["Z"], Zm_box=rg["box"]["Zm"],
+            Z_wall_layers=rg["wall_layers"]["Z"], rattlers_wall_layers=rg["wall_layers"]["rattlers"],
+            Phi_d_box=rg["box"]["Phi_d"], Phi_d_wall_layers=rg["wall_layers"]["Phi_d"],
+            mu_rolling_compaction=rep["recipe"]["mu_rolling_compaction"],
+            wall_speed_m_s=rep["compaction"]["wall_speed_m_s"],
+            inertial_number_compaction=rep["compaction"]["inertial_number_at_100kPa"],
+            bed_top_after_pour_m=rep["pour"]["bed_top_m"], search=rep["search"]["trials"],
+            thesis_at_count_of=THESIS[1]["by_e"].get(e), e_profile=rep.get("e_profile"))
+    return rows
+
+
+def delivered_rows(size):
+    p = OUT / f"delivered_{size}.json"
+    if not p.is_file():
+        return {}
+    t = json.loads(p.read_text())
+    out = {}
+    for boundary, by_e in t.items():
+        for e, by_path in by_e.items():
+            for path, rec in by_path.items():
+                last = rec["regions"]["cube9"][str(rec["cycles"])]
+                out.setdefault(boundary, {}).setdefault(e, {})[path] = dict(
+                    gamma_ratio=last["gamma_ratio"], eps_ratio=last["eps_ratio"],
+                    components={k: v for k, v in last.items() if k in ("exx", "eyy", "ezz", "gxy", "gyz", "gzx")},
+                    half_cube=rec["regions"]["half"][str(rec["cycles"])],
+                    off_path=last["delivered_off_path"], p_end_of_cycle_kPa=rec["p_end_of_cycle_kPa"])
+    return out
+
+
+def figures(found, size):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    made = []
+    for e in sorted({r["e_label"] for r in found if r["boundary"] == "six_walls"}, reverse=True):
+        fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
+        for ax, boundary in zip(axes, ("six_walls", "periodic")):
+            for r in sorted(found, key=lambda x: box_study.PATHS.index(x["path"])):
+                same_e = r["e_label"] == e if boundary == "six_walls" else True
+                if r["boundary"] != boundary or not same_e:
+                    continue
+                c = r["series"]
+                p = c.get("p_cube9_kPa", c["p_kPa"])
+                ax.semilogy(c["cycle"], np.maximum(p, 1e-4), label=f"{r['path']} (e {r['e_label']:g})", lw=1)
+            ax.set_title(f"{boundary.replace('_', ' ')}" + (" (measurement cube)" if boundary == "six_walls" else
+                                                            " (cell, the box cube's e)"))
+            ax.set_xlabel("cycle")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+        axes[0].set_ylabel("p' (kPa)")
+        fig.suptitle(f"campaign 1, {size} size, thesis-way box specimen at e = {e:g} (whole box)")
+        fig.tight_layout()
+        name = f"p_vs_cycle_{size}_e{e:g}.png"
+        fig.savefig(OUT / name, dpi=110)
+        plt.close(fig)
+        made.append(name)
+    return made
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="studies.campaign1.box_report", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--size", nargs="+", default=["quick", "reference"])
+    a = ap.parse_args(argv)
+    rep = dict(specimens={}, delivered={}, runs=[], thesis_cycles_e075=THESIS_CYCLES_E075,
+               thesis_box_edge_m=THESIS_EDGE_M, conventions="compression-positive; kPa; NDE = W / p'0 (Eq. 2.2)",
+               figures=[])
+    for size in a.size:
+        rep["specimens"].update(specimen_rows(size))
+        for boundary, by_e in delivered_rows(size).items():
+            for e, by_path in by_e.items():
+                for path, d in by_path.items():
+                    rep["delivered"].setdefault(boundary, {}).setdefault(path, {})[f"{size}_e{e}"] = d
+        found = with_rnde(runs(size))
+        for r in found:
+            rep["runs"].append(dict(boundary=r["boundary"], size=size, n=r["n"], e_box=r["e_label"], path=r["path"],
+                                    dir=r["dir"], liquefied=r["nde"]["liquefied"],
+                                    cycles_to_liquefaction=r["nde"]["cycles"] if r["nde"]["liquefied"] else None,
+                                    cycles_run=r["summary"]["cycles_run"],
+                                    nde={k: r["nde"].get(k) for k in ("nominal", "delivered", "dissipation", "engine")},
+                                    rnde_nominal=r["rnde"]["nominal"], rnde_delivered=r["rnde"]["delivered"],
+                                    rnde_dissipation=r["rnde"]["dissipation"], rnde_kind=r["rnde_bound"]))
+        if found:
+            rep["figures"] += figures(found, size)
+    # the issue's flat form of delivered[boundary][path]: the quick e = 0.79 entry where there is one
+    for boundary, by_path in rep["delivered"].items():
+        for path, by in by_path.items():
+            first = by.get("quick_e0.79") or next(iter(by.values()))
+            by["gamma_ratio"], by["eps_ratio"] = first["gamma_ratio"], first["eps_ratio"]
+    OUT.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(OUT / "report.json", json.dumps(rep, indent=1, default=_json))
+    print(f"[box report] {OUT / 'report.json'}: {len(rep['specimens'])} specimens, {len(rep['runs'])} runs", flush=True)
+    return 0
+
+
+def _json(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    raise TypeError(type(x))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

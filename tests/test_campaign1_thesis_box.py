@@ -1,0 +1,130 @@
+"""The thesis-way box specimen (studies.campaign1.thesis_specimen), the delivered strain
+(studies.campaign1.delivered) and NDE from samples: refusals, exact fits and a real small
+preparation."""
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import engine_ext as ee
+from studies.campaign1 import box, delivered
+from studies.campaign1 import thesis_specimen as T
+from studies.campaign1.paths import path_amplitudes
+from studies.campaign1.config import CAMPAIGN as C
+
+
+def test_counts_scale_with_volume():
+    assert T.thesis_count(0.79, "reference") == 16672
+    assert T.thesis_count(0.75, "reference") == 17053
+    # half the edge: an eighth of the count, so that the whole-box e is the thesis's
+    n = T.thesis_count(0.79, "quick")
+    assert n == round(16672 / 8)
+    phi = n * math.pi / 6 * C.diameter_m ** 3 / T.QUICK_EDGE_M ** 3
+    assert abs((1 / phi - 1) - 0.79) < 2e-3
+
+
+@pytest.mark.parametrize("kw, word", [
+    (dict(size="quick", e_label=0.79, mu_rolling_compaction=1.5), "mu_rolling_compaction"),
+    (dict(size="quick", e_label=0.79, mu_rolling_compaction=0.2, n=5000), "n = 5000"),
+    (dict(size="huge", e_label=0.79, mu_rolling_compaction=0.2), "size"),
+    (dict(size="quick", e_label=0.6, mu_rolling_compaction=0.2), "e = 0.6"),
+])
+def test_refusals_name_the_parameter(kw, word):
+    with pytest.raises(T.PreparationError) as exc:
+        T.recipe(**kw)
+    assert word in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_box_under_six_diameters_is_refused():
+    rc = T.Recipe("quick", 0.79, 100, 5.5 * C.diameter_m, 0.2)
+    with pytest.raises(T.PreparationError, match="must be >= 6 d"):
+        T.check(rc)
+
+
+def test_cli_refusal_is_one_line_exit_2(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "studies.campaign1.thesis_search", "--trial", "--size", "quick",
+                        "--e", "0.79", "--mu-rolling-compaction", "2", "--cache", str(tmp_path)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0 and "mu_rolling_compaction" in r.stderr
+    assert "Traceback" not in r.stderr and not any(tmp_path.iterdir())
+
+
+def test_affine_fit_recovers_a_map_exactly():
+    rng = np.random.default_rng(3)
+    X0 = rng.random((300, 3))
+    G = np.array([[0.01, 0.0, 0.004], [0.007, -0.002, 0.003], [0.0, 0.0, -0.008]])
+    X = X0 + (X0 - X0.mean(0)) @ G.T + np.array([1.0, -2.0, 0.5])
+    assert np.allclose(delivered.affine_fit(X0, X), G, atol=1e-12)
+
+
+def test_ratios_are_slopes_of_delivered_against_imposed():
+    imp = [dict(exx=0.0, eyy=0.0, ezz=0.0, gxy=0.0, gyz=a, gzx=0.0) for a in np.sin(np.linspace(0, 6.28, 20)) * 0.01]
+    dlv = [dict(d, gyz=0.6 * d["gyz"], gxy=0.0001) for d in imp]
+    r = delivered.ratios(imp, dlv)
+    assert abs(r["gyz"] - 0.6) < 1e-12 and abs(r["gamma_ratio"] - 0.6) < 1e-12
+    assert r["eps_ratio"] is None and "gxy" in r["delivered_off_path"]
+
+
+def test_nde_from_rows_is_stress_times_strain():
+    """Constant shear stress tau against simple shear to gamma: W = tau gamma (sign:
+    compression-positive stress with the compression-positive strain increment)."""
+    n = 50
+    g = np.linspace(0.0, 0.01, n)
+    F = np.tile(np.eye(3), (n, 1, 1))
+    F[:, 1, 0] = g
+    sig = np.zeros((n, 3, 3))
+    sig[:, 0, 1] = sig[:, 1, 0] = -20.0          # kPa: compression-positive, so a shear resisting +gamma
+    nde = delivered.nde_from_rows(np.arange(n), sig, F, 100.0)
+    assert abs(nde[-1] - 20.0 * 0.01 / 100.0) < 1e-6
+    # isotropic pressure against an isochoric path does no work
+    sig = np.tile(np.eye(3) * 100.0, (n, 1, 1))
+    assert abs(delivered.nde_from_rows(np.arange(n), sig, F, 100.0)[-1]) < 1e-6
+
+
+@pytest.mark.parametrize("key", ["SHV", "Rayleigh_RSN1", "Love_AR1"])
+def test_periodic_cell_carries_a_gas_exactly(key):
+    """Particles that touch nothing follow a periodic cell's F exactly: delivered/imposed is 1
+    to round-off on every path component and nothing appears off the path (this checks the
+    unwrapping through fractional coordinates and the fit, over a whole cycle)."""
+    from studies import prepare
+    x, r, H = prepare.random_cloud(400, np.full(400, C.diameter_m / 2), solid_fraction=0.05, seed=4)
+    sim = ee.simulation(x, r, H, material=C.material(), options=ee.options(rolling=True))
+    res, _ = delivered.measure(sim, path_amplitudes(key), 240.0, cycles=1, samples_per_cycle=16)
+    d = res["cube9"]["1"]
+    for k in d["imposed_amplitude"]:
+        assert abs(d[k] - 1.0) < 1e-9, (k, d[k])
+    assert max(d["delivered_off_path"].values()) < 1e-12
+    assert d["n_particles"] > 250
+
+
+def test_box_amplitude_that_crosses_centres_is_refused():
+    H = np.eye(3) * 12.5 * C.diameter_m
+    amp = dict(eps=0.0, gxy=0.0, gyz=0.01, gzx=0.0)
+    assert box.check_amplitudes(H, amp, 240.0, C.diameter_m) > 12.0
+    with pytest.raises(ValueError, match="eps = 0.8.*>= 6 d"):
+        box.check_amplitudes(H, dict(amp, eps=0.8, gyz=0.0), 240.0, C.diameter_m)
+
+
+def test_a_small_thesis_way_preparation(tmp_path):
+    """A 7 d box poured, compacted and relaxed: the cube is exactly L, the gravity is off, mu_r
+    is back at 0.35, and the count sets e."""
+    n = int(round(0.5 * (7 * C.diameter_m) ** 3 / (math.pi / 6 * C.diameter_m ** 3)))   # whole-box phi = 0.5
+    rc = T.check(T.Recipe("quick", 0.79, n, 7 * C.diameter_m, 0.3, wall_speed_factor=200.0, seed=2))
+    sim, rec = T.prepare(rc, quiet=True)
+    H = np.asarray(sim.cell_H_m)
+    assert np.allclose(np.diag(H), rc.edge_m, rtol=1e-12, atol=0)
+    e_box = H[0, 0] ** 3 / (n * math.pi / 6 * C.diameter_m ** 3) - 1
+    assert abs(e_box - 1.0) < 0.01          # the count was rounded from a whole-box e of 1
+    assert rec["phase"] == "done" and rec["pour"]["bed_top_m"] > rc.edge_m
+    assert np.allclose(sim.get_state()["gravity_m_per_s2"], 0.0)
+    assert sim.material.mu_rolling == pytest.approx(C.mu_rolling)
+    from studies.campaign1 import box_state
+    rg = box_state.regions(sim)
+    assert rg["box"]["n"] == n and rg["cube"]["n"] + rg["wall_layers"]["n"] == n
+    assert abs(rg["box"]["e"] - e_box) < 1e-12
+    # the wall layers are looser than the box as a whole, which is looser than the cube (by centres)
+    assert rg["wall_layers"]["e"] > rg["box"]["e"] > rg["cube"]["e"]
