@@ -128,3 +128,25 @@ def test_a_small_thesis_way_preparation(tmp_path):
     assert abs(rg["box"]["e"] - e_box) < 1e-12
     # the wall layers are looser than the box as a whole, which is looser than the cube (by centres)
     assert rg["wall_layers"]["e"] > rg["box"]["e"] > rg["cube"]["e"]
+
+
+def test_count_guess_from_the_lid_trajectory():
+    """The lid passed 100 kPa at H = 1.02 L (log-linear between records): the same whole-box
+    solid fraction in the cube L needs n L / H_100 spheres."""
+    from studies.campaign1 import thesis_search
+    L, n = 5e-3, 2000
+    tr = [[1.05 * L, 1.0], [1.03 * L, 50.0], [1.01 * L, 200.0], [1.00 * L, 400.0]]
+    H100 = 1.03 * L + (math.log(100) - math.log(50)) * (0.02 * -L) / (math.log(200) - math.log(50))
+    rec = dict(recipe=dict(edge_m=L, n=n), compaction=dict(trajectory_H_m_p_cube_kPa=tr))
+    assert thesis_search._count_at_target(rec) == int(round(n * L / H100))
+    assert thesis_search._count_at_target(dict(rec, compaction=dict(trajectory_H_m_p_cube_kPa=tr[:1]))) is None
+
+
+def test_search_refuses_an_unreachable_target_with_the_bracket():
+    from studies.campaign1 import thesis_search
+    done = [dict(recipe=dict(mu_rolling_compaction=0.0), p_cube_kPa=315.0),
+            dict(recipe=dict(mu_rolling_compaction=0.1), p_cube_kPa=832.0)]
+    assert thesis_search._next_points(done, 1) == []          # the dense end is above: nothing reaches it
+    done[0]["p_cube_kPa"] = 50.0
+    m = thesis_search._next_points(done, 1)[0]
+    assert 0.0 < m < 0.1

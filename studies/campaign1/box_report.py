@@ -191,6 +191,79 @@ def figures(found, size):
     return made
 
 
+def specimen_figures(specimens):
+    """e against the distance to the nearest wall, and the search's p' against mu_r,c."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    if not specimens:
+        return []
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.5))
+    for label, r in specimens.items():
+        prof = r.get("e_profile")
+        if prof:
+            a.plot(prof["distance_d"], prof["e"], "o-", ms=3, label=f"{label}: e_box {r['e_box']:.3f}")
+        tr = sorted(r["search"], key=lambda t: (t["n"], t["mu_rolling_compaction"]))
+        b.semilogy([t["mu_rolling_compaction"] for t in tr], [t["p_cube_kPa"] for t in tr], "o", label=label)
+    a.axhline(0.79, color="k", ls=":", lw=0.8)
+    a.axhline(0.75, color="k", ls="--", lw=0.8)
+    a.set_xlabel("distance to the nearest wall (d)")
+    a.set_ylabel("e (bin of 0.25 d, Monte-Carlo solid fraction)")
+    a.set_ylim(0.3, 2.0)
+    a.legend(fontsize=7)
+    a.grid(alpha=0.3)
+    b.axhline(100.0, color="k", ls=":")
+    b.set_xlabel("mu_r during pour and compaction")
+    b.set_ylabel("p' in the central 9/10 cube after relaxation (kPa)")
+    b.legend(fontsize=7)
+    b.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(OUT / "specimens.png", dpi=110)
+    plt.close(fig)
+    return ["specimens.png"]
+
+
+def _f(x, fmt="{:.3f}"):
+    return "-" if x is None else fmt.format(x)
+
+
+def tables_md(rep):
+    """The report's tables as markdown (tables.md): specimens, delivered strain, runs."""
+    L = ["# Campaign 1 in the thesis's own specimen: the tables", "",
+         "Written by `/usr/bin/python3 -m studies.campaign1.box_report` from report.json. Compression-positive; "
+         "e of the cube and the wall layers by volume (Monte-Carlo), of the box exact.", "",
+         "## Specimens", "",
+         "| specimen | knob | n | edge (mm) | mu_r,c | e box | e cube | e wall layers | p' cube (kPa) | K0 cube | "
+         "Z cube | Zm cube | rattlers cube | Phi_d cube | Z wall layers | thesis e, K0 |", "|" + "---|" * 16]
+    for label, r in rep["specimens"].items():
+        t = r.get("thesis_at_count_of") or {}
+        L.append(f"| {label} | {r['knob']} | {r['n']} | {r['box_edge_m'] * 1e3:g} | {r['mu_rolling_compaction']:g} | "
+                 f"{_f(r['e_box'], '{:.4f}')} | {_f(r['e_cube'])} | {_f(r['e_wall_layers'])} | {_f(r['p_cube_kPa'], '{:.1f}')} | "
+                 f"{_f(r['K0_cube'])} | {_f(r['Z_cube'], '{:.2f}')} | {_f(r['Zm_cube'], '{:.2f}')} | "
+                 f"{_f(r['rattlers_cube'])} | {_f(r['Phi_d_cube'])} | {_f(r['Z_wall_layers'], '{:.2f}')} | "
+                 f"{t.get('e', '-')}, {t.get('K0', '-')} |")
+    L += ["", "## Delivered strain (cube9: the central 9/10 cube; the second cycle at full amplitude, no ramp)", "",
+          "| path | specimen | six walls: gamma ratio | six walls: eps ratio | periodic: gamma ratio | periodic: eps ratio |",
+          "|---|---|---|---|---|---|"]
+    dl = rep["delivered"]
+    for path in box_study.PATHS:
+        for tag in sorted({k for b in dl.values() for k in b.get(path, {}) if k not in ("gamma_ratio", "eps_ratio")}):
+            w = dl.get("six_walls", {}).get(path, {}).get(tag, {})
+            p = dl.get("periodic", {}).get(path, {}).get(tag, {})
+            L.append(f"| {path} | {tag} | {_f(w.get('gamma_ratio'))} | {_f(w.get('eps_ratio'))} | "
+                     f"{_f(p.get('gamma_ratio'))} | {_f(p.get('eps_ratio'))} |")
+    L += ["", "## Runs: cycles to liquefaction and RNDE three ways", "",
+          "| boundary | size | e | path | liquefied | cycles | RNDE nominal | RNDE delivered | RNDE dissipation | "
+          "thesis cycles (e = 0.75) |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in sorted(rep["runs"], key=lambda r: (r["boundary"], r["size"], -r["e_box"], box_study.PATHS.index(r["path"]))):
+        th = THESIS_CYCLES_E075.get(r["path"])
+        L.append(f"| {r['boundary']} | {r['size']} | {r['e_box']:g} | {r['path']} | {r['liquefied']} | "
+                 f"{_f(r['cycles_to_liquefaction'] if r['liquefied'] else r['cycles_run'], '{:.2f}')}"
+                 f"{'' if r['liquefied'] else ' (not liquefied)'} | {_f(r['rnde_nominal'])} | {_f(r['rnde_delivered'])} | "
+                 f"{_f(r['rnde_dissipation'])} | {'-' if th is None else f'{th[0]}-{th[1]}'} |")
+    return "\n".join(L) + "\n"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="studies.campaign1.box_report", description=__doc__.split("\n\n")[0])
     ap.add_argument("--size", nargs="+", default=["quick", "reference"])
@@ -221,7 +294,9 @@ def main(argv=None):
             first = by.get("quick_e0.79") or next(iter(by.values()))
             by["gamma_ratio"], by["eps_ratio"] = first["gamma_ratio"], first["eps_ratio"]
     OUT.mkdir(parents=True, exist_ok=True)
+    rep["figures"] += specimen_figures(rep["specimens"])
     atomic_write_text(OUT / "report.json", json.dumps(rep, indent=1, default=_json))
+    atomic_write_text(OUT / "tables.md", tables_md(rep))
     print(f"[box report] {OUT / 'report.json'}: {len(rep['specimens'])} specimens, {len(rep['runs'])} runs", flush=True)
     return 0
 

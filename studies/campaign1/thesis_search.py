@@ -46,7 +46,7 @@ def folder(cache_dir, size):
 
 
 def specimen_file(cache_dir, rc):
-    return folder(cache_dir, rc.size) / f"c1tw_{rc.key()}.npz"
+    return folder(cache_dir, rc.size) / f"{rc.key()}.npz"
 
 
 def trial_file(cache_dir, rc):
@@ -132,13 +132,14 @@ def _next_points(done, workers):
     return out[:workers]
 
 
-def search(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cache_dir=None, quiet=False, n=None):
+def search(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cache_dir=None, quiet=False, n=None,
+           max_trials=MAX_TRIALS):
     """Trials until one is within TOLERANCE; returns (chosen record, all records)."""
     mk = lambda m: T.recipe(size, e_label, round(float(m), 4), wall_speed_factor, seed, n)   # noqa: E731
     done = _trials([mk(m) for m in START], cache_dir, workers, quiet)
     while True:
         best = min(done, key=lambda d: abs(d["p_cube_kPa"] - TARGET_KPA))
-        if abs(best["p_cube_kPa"] - TARGET_KPA) <= TOLERANCE * TARGET_KPA or len(done) >= MAX_TRIALS:
+        if abs(best["p_cube_kPa"] - TARGET_KPA) <= TOLERANCE * TARGET_KPA or len(done) >= max_trials:
             break
         pts = [m for m in _next_points(done, workers)
                if all(abs(m - d["recipe"]["mu_rolling_compaction"]) > 5e-4 for d in done)]
@@ -196,11 +197,11 @@ def search_count(size, mu_rolling_compaction, e_label=0.79, seed=0, wall_speed_f
 
 
 def make_specimen(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cache_dir=None, quiet=False, n=None,
-                  count_search_mu=None):
+                  count_search_mu=None, max_trials=MAX_TRIALS):
     """The specimen file of the chosen trial (made once); returns its path. count_search_mu: hold
     mu_r,c at this value and search the count instead (search_count)."""
     if count_search_mu is None:
-        best, done = search(size, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n)
+        best, done = search(size, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n, max_trials)
     else:
         best, done = search_count(size, count_search_mu, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n)
     rc = T.Recipe(**best["recipe"])
@@ -244,6 +245,8 @@ def main(argv=None):
     ap.add_argument("--workers", type=int, default=2, help="trials at once (one process each)")
     ap.add_argument("--cache", default=None, help=f"specimen cache (default {DEFAULT_SPECIMENS})")
     ap.add_argument("--quiet", action="store_true")
+    ap.add_argument("--max-trials", type=int, default=MAX_TRIALS, help=f"trials before the nearest is taken "
+                    f"(default {MAX_TRIALS})")
     ap.add_argument("--trial", action="store_true", help="run one trial (--mu-rolling-compaction) and exit")
     ap.add_argument("--mu-rolling-compaction", type=float, default=None)
     ap.add_argument("--count-search-mu", type=float, default=None, help="hold mu_r,c at this value and search the "
@@ -257,7 +260,8 @@ def main(argv=None):
             return 0
         if a.workers < 1:
             raise T.PreparationError(f"workers = {a.workers}: allowed >= 1")
-        make_specimen(a.size, a.e, a.seed, a.wall_speed_factor, a.workers, a.cache, a.quiet, a.n, a.count_search_mu)
+        make_specimen(a.size, a.e, a.seed, a.wall_speed_factor, a.workers, a.cache, a.quiet, a.n, a.count_search_mu,
+                      a.max_trials)
         return 0
     except T.PreparationError as exc:
         print(f"error: {exc}", file=sys.stderr)
