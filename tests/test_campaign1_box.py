@@ -81,3 +81,29 @@ def test_box_specimen_is_a_walled_specimen_file(box_runs):
     sim = c1.make_simulation(spec, state)
     assert sim.n_walls == 6 and sim.periodic == (False, False, False)
     assert sim.volume_m3 == pytest.approx(np.linalg.det(H), rel=1e-15)
+
+
+def test_box_rows_carry_the_cube9_stress_the_dissipation_and_the_delivered_F(box_runs):
+    """Issue 27's box columns: the 9/10 cube's stress is compressive; the contact dissipation
+    starts at 0 and never falls; the energy balances (walls' work = dissipation + change of
+    elastic and kinetic energy, within 2 % of the work); the delivered F starts at I; and NDE
+    recomputed from the sampled whole-box stress and the nominal F (studies.campaign1.delivered.
+    nde_from_rows, the trapezoid on 16 outputs a cycle) is the engine's per-step accumulator
+    within 5 % of its final value."""
+    from studies.campaign1 import box_report, delivered
+    for key, (cfg, outdir) in box_runs.items():
+        cols, _ = _read(outdir)
+        assert cols["p_cube9_kPa"].min() > 0
+        D = cols["dissipated_J_m3"]
+        assert D[0] == 0.0 and np.all(np.diff(D) >= 0) and D[-1] > 0
+        en = json.load(open(outdir / "summary.json"))["energy_J"]
+        d = {k: en["end"][k] - en["start"][k] for k in en["end"]}
+        W = d["boundary_work_J"]
+        lost = d["dissipated_normal_J"] + d["dissipated_sliding_J"] + d["dissipated_rolling_J"]
+        assert abs(W - lost - d["elastic_J"] - d["kinetic_J"]) < 0.02 * abs(W), (key, d)
+        Fd0 = np.array([[cols[f"Fdel_{i}{j}"][0] for j in range(3)] for i in range(3)])
+        assert np.array_equal(Fd0, np.eye(3))
+        c = box_report.read_series(outdir / "timeseries.csv")
+        nde = delivered.nde_from_rows(c["t_s"], box_report._tensor(c, "s", "_kPa"), box_report.nominal_F(c),
+                                      float(c["p_kPa"][0]))
+        assert abs(nde[-1] - c["NDE"][-1]) < 0.05 * abs(c["NDE"][-1]), (key, nde[-1], c["NDE"][-1])

@@ -223,6 +223,36 @@ def specimen_figures(specimens):
     return ["specimens.png"]
 
 
+def delivered_figure(dl, tag="quick_e0.79"):
+    """Delivered-to-imposed ratios per path, the box beside the periodic cell."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    paths = [p for p in box_study.PATHS if any(tag in dl.get(b, {}).get(p, {}) for b in dl)]
+    if not paths:
+        return []
+    fig, ax = plt.subplots(figsize=(11, 4.2))
+    x = np.arange(len(paths))
+    for k, (boundary, kind, off, col) in enumerate((("six_walls", "gamma_ratio", -0.3, "C0"),
+                                                   ("six_walls", "eps_ratio", -0.1, "C1"),
+                                                   ("periodic", "gamma_ratio", 0.1, "C2"),
+                                                   ("periodic", "eps_ratio", 0.3, "C3"))):
+        v = [(dl.get(boundary, {}).get(p, {}).get(tag) or {}).get(kind) for p in paths]
+        ax.bar(x[[i for i, y in enumerate(v) if y is not None]] + off, [y for y in v if y is not None], 0.2,
+               color=col, label=f"{boundary.replace('_', ' ')}: {'shear' if kind == 'gamma_ratio' else 'normal'}")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xticks(x)
+    ax.set_xticklabels(paths, rotation=20, fontsize=8)
+    ax.set_ylabel("delivered / imposed (9/10 cube, 2nd full cycle)")
+    ax.set_title(f"strain delivered to the interior ({tag.replace('_', ', ')})")
+    ax.legend(fontsize=8, ncol=4, loc="lower center")
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    fig.savefig(OUT / "delivered.png", dpi=110)
+    plt.close(fig)
+    return ["delivered.png"]
+
+
 def _f(x, fmt="{:.3f}"):
     return "-" if x is None else fmt.format(x)
 
@@ -276,7 +306,7 @@ def main(argv=None):
         for boundary, by_e in delivered_rows(size).items():
             for e, by_path in by_e.items():
                 for path, d in by_path.items():
-                    rep["delivered"].setdefault(boundary, {}).setdefault(path, {})[f"{size}_e{e}"] = d
+                    rep["delivered"].setdefault(boundary, {}).setdefault(path, {})[f"{size}_{e}"] = d
         found = with_rnde(runs(size))
         for r in found:
             rep["runs"].append(dict(boundary=r["boundary"], size=size, n=r["n"], e_box=r["e_label"], path=r["path"],
@@ -294,7 +324,7 @@ def main(argv=None):
             first = by.get("quick_e0.79") or next(iter(by.values()))
             by["gamma_ratio"], by["eps_ratio"] = first["gamma_ratio"], first["eps_ratio"]
     OUT.mkdir(parents=True, exist_ok=True)
-    rep["figures"] += specimen_figures(rep["specimens"])
+    rep["figures"] += specimen_figures(rep["specimens"]) + delivered_figure(rep["delivered"])
     atomic_write_text(OUT / "report.json", json.dumps(rep, indent=1, default=_json))
     atomic_write_text(OUT / "tables.md", tables_md(rep))
     print(f"[box report] {OUT / 'report.json'}: {len(rep['specimens'])} specimens, {len(rep['runs'])} runs", flush=True)

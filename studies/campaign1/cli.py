@@ -86,6 +86,9 @@ def build_parser(family=None):
     r.add_argument("--resume", action="store_true", help="require a checkpoint and resume from it (a "
                    "checkpoint in OUT is used automatically anyway)")
     r.add_argument("--fresh", action="store_true", help="ignore and replace an existing checkpoint")
+    ap.add_argument("--energy", action="store_true", help="keep the engine's energy bookkeeping (contact dissipation "
+                    "in summary.json energy_J; always on for a specimen of six walls); the motion is the same, the "
+                    "pair loop slower")
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--quiet", action="store_true")
     return ap
@@ -119,7 +122,7 @@ def configs_from_args(args, family=None):
                 liquefaction_p_Pa=args.liquefaction_kPa * 1e3, outputs_per_cycle=args.outputs_per_cycle,
                 output_interval_s=args.output_interval, checkpoint_every=args.checkpoint_every,
                 max_time_s=args.max_time, max_wall_s=args.max_wall, cache_dir=args.cache, specimen=args.specimen,
-                boundary=args.boundary, preparation=args.preparation, e_basis=args.e_basis))
+                boundary=args.boundary, preparation=args.preparation, e_basis=args.e_basis, energy=args.energy))
     return cfgs
 
 

@@ -77,7 +77,7 @@ def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=Non
                threads=1, gamma_sh=GAMMA_SH, ramp_cycles=RAMP_CYCLES, liquefaction_p_Pa=LIQUEFACTION_P_PA,
                outputs_per_cycle=None, output_interval_s=None, checkpoint_every=None,
                max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None, boundary="periodic",
-               preparation="k0_search", e_basis="specimen"):
+               preparation="k0_search", e_basis="specimen", energy=False):
     """Validated configuration of one path run; raises ValueError (with the numbers) for an
     unknown path, a negative amplitude or a frequency over the inertial limit."""
     key = canonical_path(key)
@@ -149,7 +149,7 @@ def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=Non
                 n_particles=n, seed=int(seed), threads=int(threads),
                 cache_dir=str(cache_dir or DEFAULT_CACHE),
                 specimen=None if specimen is None else str(specimen), boundary=boundary, preparation=preparation,
-                e_basis=e_basis, e_target=e_target,
+                e_basis=e_basis, e_target=e_target, energy=bool(energy),
                 label=path_label(key, e_label, boundary, preparation, e_basis))
 
 

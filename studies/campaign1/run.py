@@ -169,14 +169,15 @@ def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=Non
         log("[warning] " + warn_e, quiet)
     if not all(spec.periodic):
         box.check_amplitudes(spec.cell_H_m, cfg["amplitudes"], cfg["frequency_hz"], float(2 * np.mean(spec.radii_m)))
-    sim = make_simulation(spec, state0, cfg["threads"])
+    walled = not all(spec.periodic)
+    sim = make_simulation(spec, state0, cfg["threads"], energy=walled or cfg.get("energy", False))
     if not initial_history:
         st = sim.get_state()
         for k in ("pair_tangential_force_N", "pair_rolling_moment_Nm"):
             st[k] = np.zeros_like(np.asarray(st[k]))
         sim.set_state(st)
     study = PathStudy(cfg, spec_path, spec_sha, e_spec, warn_e, figures, quiet, t_wall0,
-                      walled=not all(spec.periodic))
+                      walled=walled)
     study.outdir = Path(out_root) / cfg["label"]
     study.preparation = preparation_record(spec)
     f, T_out, dt = cfg["frequency_hz"], cfg["output_interval_s"], float(sim.dt_s)

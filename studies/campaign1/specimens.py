@@ -161,13 +161,15 @@ def preparation_record(spec):
     return dict(name=prov.get("procedure"), seed=prov.get("seed"), parameters=prm)
 
 
-def make_simulation(spec, state, threads=1):
+def make_simulation(spec, state, threads=1, energy=False):
     """Engine simulation for the cyclic stage: the specimen (its periodicity and walls), the
     campaign-1 law, no local damping, no gravity. With the engine state: exact contact history; without it (a
     specimen from elsewhere): the specimen's contact table on the rebuilt pair list
     (studies.history_transfer). Time, step count, accumulators and energy totals start at
     zero (the path starts at t = 0)."""
-    opt = ee.options(rolling=True, twisting=True, local_damping=0.0, threads=int(threads))
+    # energy: the dissipation bookkeeping (the pair loop then takes one contact at a time; the
+    # motion is the same bit for bit, docs/performance.md)
+    opt = ee.options(rolling=True, twisting=True, local_damping=0.0, threads=int(threads), energy=bool(energy))
     sim = ee.simulation(spec.positions_m, spec.radii_m, spec.cell_H_m, material=CAMPAIGN.material(), options=opt,
                         steps_per_cycle_N=STEPS_PER_CYCLE_N, periodic=tuple(spec.periodic),
                         walls=S.engine_walls(spec))

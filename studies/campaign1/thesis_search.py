@@ -65,10 +65,12 @@ def index(cache_dir, size):
     return json.loads(p.read_text()) if p.is_file() else {}
 
 
-def run_trial(rc, cache_dir, threads=1, quiet=False):
-    """One preparation; writes its JSON (and final state) and returns the record."""
+def run_trial(rc, cache_dir, threads=1, quiet=False, need_state=False):
+    """One preparation; writes its JSON (and final state) and returns the record. A logged trial
+    is read back; with need_state, one whose state file is gone (a fresh clone keeps only the
+    JSON) is run again, which gives the same state bit for bit on the same engine build."""
     out = trial_file(cache_dir, rc)
-    if out.is_file():
+    if out.is_file() and (out.with_suffix(".state.npz").is_file() or not need_state):
         return json.loads(out.read_text())
     out.parent.mkdir(parents=True, exist_ok=True)
     ck = out.with_suffix(".checkpoint.npz")
@@ -205,6 +207,7 @@ def make_specimen(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cach
     else:
         best, done = search_count(size, count_search_mu, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n)
     rc = T.Recipe(**best["recipe"])
+    run_trial(rc, cache_dir, quiet=quiet, need_state=True)
     path = specimen_file(cache_dir, rc)
     st, _, _ = state_io.load(trial_file(cache_dir, rc).with_suffix(".state.npz"))
     sim = T.new_simulation(rc)
