@@ -143,6 +143,40 @@ def specimen_rows(size):
     return rows
 
 
+CUTS_D = (1.0, 1.5, 2.0, 2.5)
+
+
+def e_conversion(spec_row, e_whole=(0.79, 0.75), box_d=25.0):
+    """The interior e of the thesis's 25 d box at its whole-box e, from this specimen's measured
+    wall-layer profile instead of the default's chosen cut (studies.campaign1.config.WALL_LAYER):
+    for each cut, the solid-fraction deficit of the layer within the cut against the interior
+    beyond it (the profile's bins weighted by their volume in this box), carried to 25 d by
+    config.interior_e_of_box. The spread over the cuts is the conversion's uncertainty."""
+    from studies.campaign1.config import interior_e_of_box, periodic_e_for_thesis_box
+    prof = spec_row.get("e_profile")
+    if not prof:
+        return None
+    side = float(np.mean(prof["box_d"]))
+    x = np.asarray(prof["distance_d"], float)
+    phi = np.asarray(prof["solid_fraction"], float)
+    h = 0.5 * float(prof["bin_d"])
+    lo, hi = np.clip(x - h, 0, side / 2), np.clip(x + h, 0, side / 2)
+    vol = (side - 2 * lo) ** 3 - (side - 2 * hi) ** 3          # each bin's shell volume in this box
+    ok = np.isfinite(phi) & (vol > 0)
+    out = {}
+    for cut in CUTS_D:
+        lay, inn = ok & (x < cut), ok & (x >= cut)
+        f_layer = float(np.sum(phi[lay] * vol[lay]) / np.sum(vol[lay]))
+        f_in = float(np.sum(phi[inn] * vol[inn]) / np.sum(vol[inn]))
+        out[f"{cut:g}"] = dict(deficit=f_in - f_layer, e_interior_here=1 / f_in - 1,
+                               e_interior_thesis_box={f"{e:g}": interior_e_of_box(e, f_in - f_layer, cut, box_d)
+                                                      for e in e_whole})
+    spread = {f"{e:g}": [min(v["e_interior_thesis_box"][f"{e:g}"] for v in out.values()),
+                         max(v["e_interior_thesis_box"][f"{e:g}"] for v in out.values())] for e in e_whole}
+    return dict(by_cut_d=out, range=spread, default_now={f"{e:g}": periodic_e_for_thesis_box(e) for e in e_whole},
+                box_d=side, method="studies.campaign1.box_report.e_conversion")
+
+
 def delivered_rows(size):
     p = OUT / f"delivered_{size}.json"
     if not p.is_file():
@@ -302,7 +336,9 @@ def main(argv=None):
                thesis_box_edge_m=THESIS_EDGE_M, conventions="compression-positive; kPa; NDE = W / p'0 (Eq. 2.2)",
                figures=[])
     for size in a.size:
-        rep["specimens"].update(specimen_rows(size))
+        for k, row in specimen_rows(size).items():
+            row["e_conversion"] = e_conversion(row)
+            rep["specimens"][k] = row
         for boundary, by_e in delivered_rows(size).items():
             for e, by_path in by_e.items():
                 for path, d in by_path.items():
