@@ -17,13 +17,35 @@ def wait_if_batch() -> None:
         utils.waitIfBatch()
 
 
+def file_error_line(exc):
+    """One line for a file error: the file and what is wrong with it; None if exc is not one."""
+    from engine_ext.state_io import StateFileError
+    from studies.specimen_io import SpecimenFileError
+    if isinstance(exc, (SpecimenFileError, StateFileError)):
+        return str(exc).splitlines()[0]
+    if isinstance(exc, OSError) and exc.filename:
+        what = exc.strerror or type(exc).__name__
+        hint = " (an output folder's path names a file)" if isinstance(exc, (NotADirectoryError, FileExistsError)) else ""
+        return f"{exc.filename}: {what}{hint}"
+    return None
+
+
 def entry(main, *args, **kwargs):
     """A study script's entry: refused options exit with status 2 and the one-line message
-    (naming the parameter and the allowed range)."""
+    (naming the parameter and the allowed range); so do file errors (a missing, truncated or
+    corrupted specimen or checkpoint, an output path that is a file, an unwritable folder),
+    with the file named and no traceback."""
     try:
         return main(*args, **kwargs)
     except ValueError as exc:
-        print(f"error: {exc}", file=sys.stderr, flush=True)
+        line = file_error_line(exc) or str(exc)
+        print(f"error: {line}", file=sys.stderr, flush=True)
+        sys.exit(2)
+    except Exception as exc:
+        line = file_error_line(exc)
+        if line is None:
+            raise
+        print(f"error: {line}", file=sys.stderr, flush=True)
         sys.exit(2)
 
 
