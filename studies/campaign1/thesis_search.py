@@ -37,8 +37,9 @@ from studies.specimen.cache import DEFAULT_SPECIMENS
 TARGET_KPA = 100.0
 TOLERANCE = 0.05              # |p' - 100 kPa| / 100 kPa
 MAX_TRIALS = 8
-START = (0.0, 0.1)            # the bracket's dense end and one step in; the bed jams looser as mu_r,c rises
+START = (0.0,)                # the bracket's dense end; the bed jams looser as mu_r,c rises (FIRST_STEP, then doubling)
 BRACKET = (0.0, 1.0)
+FIRST_STEP = 0.01             # up from 0: p' rises steeply with mu_r,c there (quick: 0 -> 92, 0.0047 -> 152, 0.1 -> 524 kPa)
 
 
 def folder(cache_dir, size):
@@ -119,7 +120,7 @@ def _next_points(done, workers):
         return [] if min(m for m, _ in pts) <= BRACKET[0] else [BRACKET[0]]
     if hi is None:          # every trial below: towards the loose end
         top = max(m for m, _ in pts)
-        return [] if top >= BRACKET[1] else [min(BRACKET[1], 2.0 * top if top > 0 else 0.2)]
+        return [] if top >= BRACKET[1] else [min(BRACKET[1], 2.0 * top if top > 0 else FIRST_STEP)]
     plo, phi = dict(pts)[lo], dict(pts)[hi]
     m = 0.5 * (lo + hi)       # bisection while the dense end is unjammed (p' there says nothing of the slope)
     if plo > 0.1 * TARGET_KPA and phi > plo:
