@@ -32,6 +32,7 @@ from studies.campaign1.thesis_specimen import THESIS_EDGE_M
 from studies.parameters import THESIS
 
 OUT = box_study.OUT
+ESRR99_KPA = 1.0     # the measurement cube's p' below 1 kPa (ESRR 0.99): where the thesis's cube would read liquefaction
 # the thesis's cycles to liquefaction, read off its appendix II figures (Fig. A.19-A.27) as
 # windows, at e = 0.75 (issue 27's table)
 THESIS_CYCLES_E075 = {"Rayleigh_RSN0": (12, 14), "Rayleigh_RSN0.25": (12, 14), "Rayleigh_RSN1": (12, 14),
@@ -89,6 +90,9 @@ def nde_three_ways(run_dir):
         else:
             out["dissipation"] = None
         out["p0_kPa"] = p0
+    pc = c.get("p_cube9_kPa", c["p_kPa"])
+    k = np.nonzero(pc < ESRR99_KPA)[0]
+    out["cycle_cube_below_1kPa"] = float(c["cycle"][k[0]]) if len(k) else None
     out["liquefied"] = bool(s["liquefied"])
     out["cycles"] = float(s["cycles_to_liquefaction"] if s["liquefied"] else s["cycles_run"])
     return out, s, c
@@ -113,10 +117,11 @@ def with_rnde(found):
         rn = {}
         for way in ("nominal", "delivered", "dissipation"):
             a, b = r["nde"].get(way), None if ref is None else ref["nde"].get(way)
-            rn[way] = a / b if a is not None and b else None
+            rn[way] = a / b if a is not None and b and r["nde"]["liquefied"] else None
         r["rnde"] = rn
-        r["rnde_bound"] = None if ref is None else ("exact" if r["nde"]["liquefied"] and ref["nde"]["liquefied"]
-                                                    else "bound: one of the two runs did not liquefy")
+        # SHV's NDE where it stopped short of liquefaction is a lower bound of its NDE there
+        r["rnde_bound"] = (None if ref is None or not r["nde"]["liquefied"] else
+                           "exact" if ref["nde"]["liquefied"] else "upper bound: SHV did not liquefy")
         out.append(r)
     return out
 
@@ -317,14 +322,17 @@ def tables_md(rep):
             L.append(f"| {path} | {tag} | {_f(w.get('gamma_ratio'))} | {_f(w.get('eps_ratio'))} | "
                      f"{_f(p.get('gamma_ratio'))} | {_f(p.get('eps_ratio'))} |")
     L += ["", "## Runs: cycles to liquefaction and RNDE three ways", "",
-          "| boundary | size | e | path | liquefied | cycles | RNDE nominal | RNDE delivered | RNDE dissipation | "
-          "thesis cycles (e = 0.75) |", "|---|---|---|---|---|---|---|---|---|---|"]
+          "Cycles: the engine's stop (the whole specimen's p' < 1e-3 kPa), or the cycles run; cube < 1 kPa: the first "
+          "output at which the 9/10 cube's p' (the cell's, periodic) is below 1 kPa.", "",
+          "| boundary | size | e | path | liquefied | cycles | cube < 1 kPa at | RNDE nominal | RNDE delivered | "
+          "RNDE dissipation | thesis cycles (e = 0.75) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rep["runs"], key=lambda r: (r["boundary"], r["size"], -r["e_box"], box_study.PATHS.index(r["path"]))):
         th = THESIS_CYCLES_E075.get(r["path"])
+        le = "<= " if r["rnde_kind"] and r["rnde_kind"].startswith("upper") and r["rnde_nominal"] is not None else ""
         L.append(f"| {r['boundary']} | {r['size']} | {r['e_box']:g} | {r['path']} | {r['liquefied']} | "
                  f"{_f(r['cycles_to_liquefaction'] if r['liquefied'] else r['cycles_run'], '{:.2f}')}"
-                 f"{'' if r['liquefied'] else ' (not liquefied)'} | {_f(r['rnde_nominal'])} | {_f(r['rnde_delivered'])} | "
-                 f"{_f(r['rnde_dissipation'])} | {'-' if th is None else f'{th[0]}-{th[1]}'} |")
+                 f"{'' if r['liquefied'] else ' (not liquefied)'} | {_f(r['cycle_cube_below_1kPa'], '{:.2f}')} | {le}{_f(r['rnde_nominal'])} | {le}{_f(r['rnde_delivered'])} | "
+                 f"{le}{_f(r['rnde_dissipation'])} | {'-' if th is None else f'{th[0]}-{th[1]}'} |")
     return "\n".join(L) + "\n"
 
 
@@ -349,6 +357,7 @@ def main(argv=None):
                                     dir=r["dir"], liquefied=r["nde"]["liquefied"],
                                     cycles_to_liquefaction=r["nde"]["cycles"] if r["nde"]["liquefied"] else None,
                                     cycles_run=r["summary"]["cycles_run"],
+                                    cycle_cube_below_1kPa=r["nde"]["cycle_cube_below_1kPa"],
                                     nde={k: r["nde"].get(k) for k in ("nominal", "delivered", "dissipation", "engine")},
                                     rnde_nominal=r["rnde"]["nominal"], rnde_delivered=r["rnde"]["delivered"],
                                     rnde_dissipation=r["rnde"]["dissipation"], rnde_kind=r["rnde_bound"]))
