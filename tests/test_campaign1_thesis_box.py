@@ -150,3 +150,21 @@ def test_search_refuses_an_unreachable_target_with_the_bracket():
     done[0]["p_cube_kPa"] = 50.0
     m = thesis_search._next_points(done, 1)[0]
     assert 0.0 < m < 0.1
+
+
+def test_reference_mode_defaults_to_the_thesis_way_box(tmp_path):
+    """The reference setting runs the thesis's own box and specimen by default; quick mode and a
+    --specimen FILE keep theirs; without the specimen made, the run is refused with one line that
+    names the command that makes it."""
+    from studies import campaign1 as c1
+    from studies.campaign1.specimens import run_specimen
+    cfg = c1.run_config("SHV", 0.75, "reference", cache_dir=str(tmp_path))
+    assert cfg["boundary"] == "thesis_way" and cfg["label"] == "SHV_e0.75_thesis_way"
+    assert c1.run_config("SHV", 0.75, "quick")["boundary"] == "periodic"
+    assert c1.run_config("SHV", 0.75, "reference", specimen="x.npz")["boundary"] == "periodic"
+    with pytest.raises(ValueError, match="thesis_way.*takes its own"):
+        c1.run_config("SHV", 0.75, "reference", specimen="x.npz", boundary="thesis_way")
+    with pytest.raises(ValueError) as exc:
+        run_specimen(cfg, quiet=True)
+    msg = str(exc.value)
+    assert "thesis_search --size reference --e 0.75" in msg and "\n" not in msg

@@ -54,10 +54,12 @@ def build_parser(family=None):
                     "reference: 16672 at e = 0.79, 17053 at e = 0.75)")
     ap.add_argument("--specimen", default=None, help="run this dem-specimen file (any e) instead of the target-e "
                     "specimen; its exact engine state is used when its sidecar is there")
-    ap.add_argument("--boundary", choices=BOUNDARIES, default="periodic",
-                    help="periodic: the periodic cell (default); box: the thesis's box of six frictionless walls "
-                         "that deform with the path, on a box specimen of its own (--e is then a label), with "
-                         "the wall-force and inner-cube stresses in the output (OUT/<path>_e<e>_box/)")
+    ap.add_argument("--boundary", choices=BOUNDARIES, default=None,
+                    help="periodic: the periodic cell (the quick default); thesis_way: the thesis's box of six "
+                         "frictionless walls that deform with the path, on the thesis-way specimen of the mode's size "
+                         "(studies.campaign1.thesis_search; the reference default, results/campaign1_box/README.md); "
+                         "box: that box on this project's isotropically compacted box specimen; both box "
+                         "boundaries add the wall, cube and delivered-strain columns (OUT/<path>_e<e>_<boundary>/)")
     ap.add_argument("--e-basis", choices=E_BASES, default="thesis_box",
                     help="what --e means for a periodic specimen: thesis_box (default) = the thesis's e, a whole-box "
                          "value of its 25 d box of six walls, loose wall layers included; the specimen is made at "
@@ -131,7 +133,7 @@ configs_of = configs_from_args    # the name every study CLI gives it (studies.s
 
 # the columns a yade-batch table may give, with their defaults (0 or '' keeps the mode's default)
 TABLE_DEFAULTS = dict(path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0, out="", seed=SPECIMEN_SEED, threads=1,
-                      n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="periodic",
+                      n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="",
                       preparation="k0_search", e_basis="")
 
 

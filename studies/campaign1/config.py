@@ -32,7 +32,13 @@ FAMILIES = {
 }
 
 
-BOUNDARIES = ("periodic", "box")  # the periodic cell (an RVE), or the thesis's box of six walls (campaign1.box)
+# the periodic cell (an RVE); the thesis's box of six walls on this project's isotropically compacted
+# box specimen (campaign1.box); or that box on the thesis-way specimen (campaign1.thesis_specimen)
+BOUNDARIES = ("periodic", "box", "thesis_way")
+# The default boundary by mode. Reference: the thesis's own box and specimen, the only boundary on
+# which the thesis's path dependence appeared (results/campaign1_box/README.md); quick: the
+# periodic cell, whose 2000-sphere specimens need no 51-minute preparation.
+DEFAULT_BOUNDARY = {"quick": "periodic", "reference": "thesis_way"}
 
 
 PREPARATIONS = ("k0_search", "slow")   # studies.specimen.PREPARATIONS: the default, and I <= 1e-4 undamped
@@ -76,12 +82,14 @@ def path_label(key, e_label, boundary="periodic", preparation="k0_search", e_bas
 def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=None, seed=SPECIMEN_SEED,
                threads=1, gamma_sh=GAMMA_SH, ramp_cycles=RAMP_CYCLES, liquefaction_p_Pa=LIQUEFACTION_P_PA,
                outputs_per_cycle=None, output_interval_s=None, checkpoint_every=None,
-               max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None, boundary="periodic",
+               max_time_s=None, max_wall_s=None, cache_dir=None, specimen=None, boundary=None,
                preparation="k0_search", e_basis="specimen", energy=False):
     """Validated configuration of one path run; raises ValueError (with the numbers) for an
     unknown path, a negative amplitude or a frequency over the inertial limit."""
     key = canonical_path(key)
     amp = path_amplitudes(key, gamma_sh)
+    if boundary is None:       # a --specimen FILE runs its own boundary
+        boundary = "periodic" if specimen is not None else DEFAULT_BOUNDARY.get(mode, "periodic")
     if boundary not in BOUNDARIES:
         raise ValueError(f"boundary = {boundary!r}: allowed {', '.join(BOUNDARIES)}")
     if e_basis not in E_BASES:
@@ -91,8 +99,9 @@ def run_config(key, e_label, mode="quick", frequency_hz=None, cycles=None, n=Non
     if preparation != "k0_search" and (boundary != "periodic" or specimen is not None):
         raise ValueError(f"preparation = {preparation!r} applies to the periodic target-e specimen only "
                          "(not with boundary = 'box' or --specimen FILE)")
-    if boundary == "box" and specimen is not None:
-        raise ValueError("boundary = 'box' makes its own box specimen; --specimen FILE runs that file's own boundary")
+    if boundary in ("box", "thesis_way") and specimen is not None:
+        raise ValueError(f"boundary = {boundary!r} takes its own box specimen; --specimen FILE runs that file's own "
+                         "boundary")
     if mode not in ("quick", "reference"):
         raise ValueError(f"mode must be 'quick' or 'reference', got {mode!r}")
     e_label = float(e_label)

@@ -137,6 +137,8 @@ def run_specimen(cfg, quiet=False):
             except S.EngineStateError as exc:
                 warnings.warn(f"{exc}; contact history taken from the specimen file")
         return spec, state, p
+    if cfg.get("boundary", "periodic") == "thesis_way":
+        return thesis_way_specimen(cfg)
     if cfg.get("boundary", "periodic") == "box":
         from studies.campaign1.box import box_specimen
         p, spec, state = box_specimen(cfg["n_particles"], cfg["seed"], SpecimenCache.at(cfg["cache_dir"]),
@@ -146,6 +148,24 @@ def run_specimen(cfg, quiet=False):
                                      SpecimenCache.at(cfg["cache_dir"]), cfg["threads"], quiet,
                                      cfg.get("preparation", "k0_search"))
     return spec, state, p
+
+
+def thesis_way_specimen(cfg):
+    """(Specimen, exact state, path) of the thesis-way box specimen of cfg's mode and e
+    (studies.campaign1.thesis_search's index); a ValueError naming the command that makes it
+    when there is none yet (a reference one takes about an hour a trial)."""
+    from studies import specimen as S
+    from studies.campaign1 import thesis_search
+    label = thesis_search.specimen_label(cfg["e_label"])
+    idx = thesis_search.index(cfg["cache_dir"], cfg["mode"])
+    if label not in idx:
+        raise ValueError(f"boundary = 'thesis_way': no {cfg['mode']} thesis-way specimen at e = {cfg['e_label']:g} "
+                         f"in {thesis_search.folder(cfg['cache_dir'], cfg['mode'])}; make it with /usr/bin/python3 -m "
+                         f"studies.campaign1.thesis_search --size {cfg['mode']} --e {cfg['e_label']:g}, or run "
+                         "--boundary periodic")
+    p = thesis_search.folder(cfg["cache_dir"], cfg["mode"]) / idx[label]["file"]
+    spec = specimen_io.load_specimen(str(p))
+    return spec, S.exact_state(p, spec), p
 
 
 def preparation_record(spec):
