@@ -101,7 +101,9 @@ def nde_three_ways(run_dir):
 def runs(size):
     root = OUT / "runs"
     found = []
-    for boundary, sub in (("six_walls", f"{size}_six_walls"), ("periodic", f"{size}_periodic")):
+    for boundary, sub in (("six_walls", f"{size}_six_walls"), ("periodic", f"{size}_periodic"),
+                          # the control: the periodic twin at the shear amplitude the box delivers
+                          ("periodic_at_delivered_shear", f"{size}_periodic_delivered_amplitude")):
         for d in sorted((root / sub).glob("*/summary.json")):
             nde, s, c = nde_three_ways(d.parent)
             found.append(dict(boundary=boundary, size=size, dir=str(d.parent.relative_to(OUT)), path=s["path"],
@@ -210,11 +212,13 @@ def figures(found, size):
         for ax, boundary in zip(axes, ("six_walls", "periodic")):
             for r in sorted(found, key=lambda x: box_study.PATHS.index(x["path"])):
                 same_e = r["e_label"] == e if boundary == "six_walls" else True
-                if r["boundary"] != boundary or not same_e:
+                if not r["boundary"].startswith(boundary) or not same_e:
                     continue
                 c = r["series"]
                 p = c.get("p_cube9_kPa", c["p_kPa"])
-                ax.semilogy(c["cycle"], np.maximum(p, 1e-4), label=f"{r['path']} (e {r['e_label']:g})", lw=1)
+                extra = ", gamma_SH 0.66 % (as delivered by the box)" if r["boundary"].endswith("delivered_shear") else ""
+                ax.semilogy(c["cycle"], np.maximum(p, 1e-4), label=f"{r['path']} (e {r['e_label']:g}{extra})", lw=1,
+                            ls="--" if extra else "-", color=f"C{box_study.PATHS.index(r['path'])}")
             ax.set_title(f"{boundary.replace('_', ' ')}" + (" (measurement cube)" if boundary == "six_walls" else
                                                             " (cell, the box cube's e)"))
             ax.set_xlabel("cycle")

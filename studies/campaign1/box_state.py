@@ -94,25 +94,15 @@ def regions(sim, cube=CUBE):
     return out
 
 
-def e_profile(sim, n_points=1_000_000, seed=0, max_d=6.0, bin_d=0.25):
-    """e against the distance to the nearest wall (in mean diameters) from seeded Monte-Carlo
-    points: e = 1/phi - 1 of each bin's solid fraction. Walls are the box's faces (an
-    axis-aligned box, as after preparation)."""
-    from scipy.spatial import cKDTree
-    x, r = np.asarray(sim.positions_m, float), np.asarray(sim.radii_m, float)
+def e_profile(sim, n_points=1_000_000, seed=0, max_d=6.0):
+    """e against the distance to the nearest wall (in mean diameters): e = 1/phi - 1 of each bin's
+    Monte-Carlo solid fraction (studies.campaign1.box.wall_layer_profile, bins of 0.25 d). Walls
+    are the box's faces (an axis-aligned box, as after preparation)."""
+    from studies.campaign1.box import LAYER_BIN_D, wall_layer_profile
     L = np.diag(np.asarray(sim.cell_H_m))
-    d = 2.0 * float(np.mean(r))
-    P = np.random.default_rng(seed).uniform(0.0, 1.0, (int(n_points), 3)) * L
-    dist, idx = cKDTree(x).query(P)
-    solid = dist < r[idx]
-    dw = np.min(np.minimum(P, L - P), axis=1) / d
-    edges = np.arange(0.0, max_d + 1e-9, bin_d)
-    k = np.digitize(dw, edges) - 1
-    ok = (k >= 0) & (k < len(edges) - 1)
-    cnt = np.bincount(k[ok], minlength=len(edges) - 1)
-    sol = np.bincount(k[ok], weights=solid[ok], minlength=len(edges) - 1)
-    phi = np.where(cnt > 0, sol / np.maximum(cnt, 1), np.nan)
-    with np.errstate(divide="ignore"):
+    prof = wall_layer_profile(sim.positions_m, sim.radii_m, L, n_points=n_points, seed=seed, max_d=max_d)
+    edges, phi = prof["bin_edges_d"], np.asarray(prof["solid_fraction"])
+    with np.errstate(divide="ignore", invalid="ignore"):
         e = np.where(phi > 0, 1.0 / phi - 1.0, np.nan)
     return dict(distance_d=(0.5 * (edges[1:] + edges[:-1])).tolist(), solid_fraction=phi.tolist(), e=e.tolist(),
-                points=int(n_points), bin_d=bin_d, box_d=(L / d).tolist())
+                points=int(n_points), bin_d=LAYER_BIN_D, box_d=np.asarray(prof["box_d"]).tolist())
