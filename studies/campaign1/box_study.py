@@ -124,12 +124,12 @@ def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None):
         e = round(e_box(size, label, cache), 3)
         for key in paths:
             rows_box.append(f"{key}_{label}_box  '{key}'  {e:g}  '{mode}'  {cycles}  {max_wall}  'specimen'  "
-                            f"'{rel}'  '{root}_six_walls'  1")
+                            f"'{rel}'  '{root}_six_walls'  0  1")
         em = matched_e(size, label, cache)
         for key in (paths if size == "quick" else ("SHV", "Rayleigh_RSN0")):
             rows_per.append(f"{key}_{label}_per  '{key}'  {em:g}  '{mode}'  {cycles}  {max_wall}  'specimen'  ''  "
-                            f"'{root}_periodic'  1")
-    head = "description  path  e  mode  cycles  max_wall  e_basis  specimen  out  !THREADS"
+                            f"'{root}_periodic'  1  1")
+    head = "description  path  e  mode  cycles  max_wall  e_basis  specimen  out  energy  !THREADS"
     written = []
     for tag, rows, what in (("", rows_box, "the paths in the box of six walls"),
                             ("_periodic", rows_per, "the periodic twins at the box cube's e")):
