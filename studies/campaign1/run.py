@@ -167,9 +167,9 @@ def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=Non
                   f"e = {cfg['e_label']:g} by {abs(e_spec - cfg['e_label']):.4f} (> {E_TOLERANCE:g}): e = "
                   f"{cfg['e_label']:g} is only a label of this run")
         log("[warning] " + warn_e, quiet)
-    if not all(spec.periodic):
-        box.check_amplitudes(spec.cell_H_m, cfg["amplitudes"], cfg["frequency_hz"], float(2 * np.mean(spec.radii_m)))
     walled = not all(spec.periodic)
+    if walled:
+        box.check_amplitudes(spec.cell_H_m, cfg["amplitudes"], cfg["frequency_hz"], float(2 * np.mean(spec.radii_m)))
     sim = make_simulation(spec, state0, cfg["threads"], energy=walled or cfg.get("energy", False))
     if not initial_history:
         st = sim.get_state()
