@@ -174,9 +174,13 @@ def read_checkpoint(path):
     return state, extra["rows"].tolist(), run
 
 
-def _log(msg, quiet):
+def log(msg, quiet=False):
+    """A progress line (flushed), unless quiet: the one log helper of the study layer."""
     if not quiet:
         print(msg, flush=True)
+
+
+_log = log
 
 
 _OPTION_FIELDS = ("rolling", "twisting", "energy", "local_damping", "skin_fraction", "max_overlap_ratio", "threads",

@@ -25,9 +25,8 @@ from studies import specimen as S
 from studies.campaign1.config import CAMPAIGN as C
 from studies.campaign1.config import layer_share
 from studies.campaign1.measures import INNER_CUBE
-from studies.campaign1.specimens import log
 from studies.specimen import cached
-from studies.runner import Column
+from studies.runner import Column, log
 
 BOX_PROCEDURE = "studies.campaign1.box (studies.prepare.make_specimen in a box of six cell-face walls)"
 BOX_PROCEDURE_VERSION = 1

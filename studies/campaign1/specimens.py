@@ -21,12 +21,8 @@ from studies import specimen_io
 from studies.campaign1.config import CAMPAIGN, E_TOLERANCE, QUICK, REFERENCE_N, SPECIMEN_SEED, STEPS_PER_CYCLE_N
 from studies.filelock import FileLock, lock_path
 from studies.history_transfer import state_with_history
+from studies.runner import log
 from studies.specimen.cache import SpecimenCache
-
-
-def log(msg, quiet=False):
-    if not quiet:
-        print(msg, flush=True)
 
 
 def specimen_void_ratio(spec):

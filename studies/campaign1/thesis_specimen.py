@@ -35,6 +35,7 @@ from engine_ext.atomic_io import atomic_write_text
 
 from studies.campaign1.config import CAMPAIGN as C
 from studies.parameters import PREPARATION_SKIN_FRACTION
+from studies.runner import log as _log
 
 THESIS_EDGE_M = 10e-3                      # the thesis's cube, 25 d
 THESIS_N = {0.79: 16672, 0.75: 17053}      # section 4.3.2: the count sets e in the 10 mm cube
@@ -138,11 +139,6 @@ def inlet_cloud(n, edge_m, radius_m, seed):
 
 def _material(mu_rolling):
     return C.material(mu_rolling=mu_rolling)
-
-
-def _log(msg, quiet):
-    if not quiet:
-        print(msg, flush=True)
 
 
 def inertial_number(speed_m_s, edge_m, p_Pa=100e3):
