@@ -98,13 +98,19 @@ def nde_three_ways(run_dir):
     return out, s, c
 
 
-def runs(size):
+def runs(size, missing=None):
+    """The runs of this size with their time series; a run whose time series is not here (git
+    keeps only the summaries) is listed in `missing` instead."""
     root = OUT / "runs"
     found = []
     for boundary, sub in (("six_walls", f"{size}_six_walls"), ("periodic", f"{size}_periodic"),
                           # the control: the periodic twin at the shear amplitude the box delivers
                           ("periodic_at_delivered_shear", f"{size}_periodic_delivered_amplitude")):
         for d in sorted((root / sub).glob("*/summary.json")):
+            if not (d.parent / "timeseries.csv").is_file():
+                if missing is not None:
+                    missing.append(str(d.parent))
+                continue
             nde, s, c = nde_three_ways(d.parent)
             found.append(dict(boundary=boundary, size=size, dir=str(d.parent.relative_to(OUT)), path=s["path"],
                               e_label=s["e"], n=int(s["n_particles"]), nde=nde, series=c, summary=s))
@@ -355,7 +361,12 @@ def main(argv=None):
             for e, by_path in by_e.items():
                 for path, d in by_path.items():
                     rep["delivered"].setdefault(boundary, {}).setdefault(path, {})[f"{size}_{e}"] = d
-        found = with_rnde(runs(size))
+        missing = []
+        found = with_rnde(runs(size, missing))
+        if missing:
+            print(f"[box report] {len(missing)} runs have no time series here (git keeps only their summaries; "
+                  f"rerun them to rebuild): {OUT / 'report.json'} is left as it is", flush=True)
+            return 0
         for r in found:
             rep["runs"].append(dict(boundary=r["boundary"], size=size, n=r["n"], e_box=r["e_label"], path=r["path"],
                                     dir=r["dir"], liquefied=r["nde"]["liquefied"],
