@@ -168,3 +168,21 @@ def test_reference_mode_defaults_to_the_thesis_way_box(tmp_path):
         run_specimen(cfg, quiet=True)
     msg = str(exc.value)
     assert "thesis_search --size reference --e 0.75" in msg and "\n" not in msg
+
+
+def test_k0_twin_servos_reach_the_target_k0_at_p100():
+    """The K0-matched twin's two servos in turn end with sigma_z and p' both within 1 % of their
+    targets, so K0 = (3 p' / sigma_z - 1) / 2 is within 0.02 of the target; e moves little."""
+    from studies import prepare
+    from studies.campaign1 import k0_twin
+    sim, _ = prepare.make_specimen(n=300, diameter_m=C.diameter_m, young_Pa=C.young_Pa, density_kg_m3=C.density_kg_m3,
+                                   mu=C.mu, mu_rolling=C.mu_rolling, seed=3, quiet=True)
+    before = k0_twin.stress_state(sim)
+    target = round(before["K0"] - 0.1, 3)
+    res = k0_twin.match_k0(sim, target, quiet=True)
+    st = k0_twin.stress_state(sim)
+    assert res["converged"]
+    assert abs(st["p_kPa"] - 100.0) < 1.0 and abs(st["K0"] - target) < 0.02, (before, st)
+    assert abs(st["e"] - before["e"]) < 0.02
+    with pytest.raises(ValueError, match="K0_target"):
+        k0_twin.match_k0(sim, 0.05)
