@@ -1,5 +1,8 @@
 """The specimen record: particles, cell, walls, material, contact history and provenance
-(Specimen, ContactHistory), validated on construction, and the material names.
+(SpecimenRecord, ContactHistory), validated on construction, and the material names.
+
+The record knows nothing of files: studies/specimen_io.py subclasses it as Specimen, the
+record that saves, loads and compares itself by its file layout.
 
 The file format that stores it is studies/specimen_io.py (the public module: import these
 from there); docs/specimen_format.md describes both. Names: one spelling per quantity
@@ -204,7 +207,7 @@ def _default_provenance() -> dict:
 
 
 @dataclasses.dataclass(eq=False)
-class Specimen:
+class SpecimenRecord:
     """A DEM specimen. Arrays are coerced to contiguous float64/int arrays and validated
     on construction (ValueError naming the field and the allowed range)."""
     positions_m: Any
@@ -229,7 +232,7 @@ class Specimen:
         self.validate()
 
     # ---------------------------------------------------------------- validation
-    def validate(self) -> "Specimen":
+    def validate(self) -> "SpecimenRecord":
         """Coerce and check every field; raises ValueError naming the field."""
         pos = np.asarray(self.positions_m)
         if pos.ndim != 2 or pos.shape[1:] != (3,):
@@ -435,26 +438,3 @@ class Specimen:
         if self.stress_Pa is not None:
             out["mean_stress_Pa_compression_positive"] = float(np.trace(self.stress_Pa) / 3.0)
         return out
-
-    def equals(self, other: "Specimen") -> bool:
-        """Bitwise equality of all arrays and equality of all JSON content."""
-        if not isinstance(other, Specimen):
-            return False
-        from studies.specimen_io import _json_part, _to_arrays   # the file layout decides equality
-        a, b = _to_arrays(self), _to_arrays(other)
-        if set(a) != set(b):
-            return False
-        for k in a:
-            if a[k].dtype != b[k].dtype or a[k].shape != b[k].shape or a[k].tobytes() != b[k].tobytes():
-                return False
-        return _json_part(self) == _json_part(other)
-
-    # ---------------------------------------------------------------- io
-    def save(self, path: str) -> str:
-        from studies.specimen_io import save_specimen
-        return save_specimen(self, path)
-
-    @classmethod
-    def load(cls, path: str) -> "Specimen":
-        from studies.specimen_io import load_specimen
-        return load_specimen(path)

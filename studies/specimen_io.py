@@ -14,7 +14,7 @@ Conventions (docs/CONVENTIONS.md): SI units; the cell matrix H has the cell
 vectors as **columns** (as YADE's ``O.cell.hSize``); stresses stored here are
 **compression-positive** (YADE is tension-positive; studies.yade_io converts).
 
-Public API (the record itself is studies/specimen_data.py, re-exported here)
+Public API (the record itself is studies/specimen_data.py; Specimen adds its file here)
 ----------
 Specimen (dataclass)            .save(path), Specimen.load(path), .summary(),
                                 .validate(), .equals(other), .effective_box()
@@ -34,6 +34,7 @@ are migrated on load (1 -> 2); files are written as version 2.
 """
 from __future__ import annotations
 
+import dataclasses
 import datetime as _dt
 import hashlib
 import io
@@ -47,7 +48,7 @@ from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from studies.specimen_data import (FLAG_ROLLING_LIMIT, FLAG_SLIDING, LEGACY_MATERIAL_NAMES, MATERIAL_KEYS,
-                                   STRESS_CONVENTION, ContactHistory, Specimen, _canonical_json, canonical_material,
+                                   STRESS_CONVENTION, ContactHistory, SpecimenRecord, _canonical_json, canonical_material,
                                    friction, make_provenance)
 
 __all__ = ["ContactHistory", "FLAG_ROLLING_LIMIT", "FLAG_SLIDING", "FORMAT_NAME", "FORMAT_VERSION",
@@ -86,6 +87,31 @@ _LAYOUT: Dict[str, Tuple[str, Tuple[Any, ...]]] = {
     "contact_flags": ("<i4", ("C",)),
 }
 _RENAMED_V1 = {"density_kg_per_m3": "density_kg_m3", "wall_E_Pa": "wall_young_Pa"}   # arrays, 1 -> 2
+
+
+@dataclasses.dataclass(eq=False)
+class Specimen(SpecimenRecord):
+    """The specimen record (studies.specimen_data.SpecimenRecord) with its file: save, load, and
+    equality as the file stores it."""
+
+    def equals(self, other: "Specimen") -> bool:
+        """Bitwise equality of all arrays and equality of all JSON content."""
+        if not isinstance(other, SpecimenRecord):
+            return False
+        a, b = _to_arrays(self), _to_arrays(other)   # the file layout decides equality
+        if set(a) != set(b):
+            return False
+        for k in a:
+            if a[k].dtype != b[k].dtype or a[k].shape != b[k].shape or a[k].tobytes() != b[k].tobytes():
+                return False
+        return _json_part(self) == _json_part(other)
+
+    def save(self, path: str) -> str:
+        return save_specimen(self, path)
+
+    @classmethod
+    def load(cls, path: str) -> "Specimen":
+        return load_specimen(path)
 
 
 class SpecimenFileError(Exception):

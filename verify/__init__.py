@@ -3,7 +3,7 @@
     /usr/bin/python3 -m verify [CHECK ...] [--json PATH] [--report DIR] [--quick]
 
 Engine-independent modules: restitution_theory, timestep_theory, inertial, isostatic,
-wavepaths.  ``verify.registry.run_checks(names, quick)`` runs checks from Python.
+wavepaths (the check: wavepaths_check).  ``verify.registry.run_checks(names, quick)`` runs checks from Python.
 """
 __all__ = ["registry", "restitution_theory", "timestep_theory", "inertial", "isostatic",
            "wavepaths", "report"]

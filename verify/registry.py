@@ -48,7 +48,7 @@ EXPECTED_PARTS = {
 }
 
 THEORY_MODULES = ("verify.restitution_theory", "verify.timestep_theory", "verify.inertial",
-                  "verify.isostatic", "verify.wavepaths")
+                  "verify.isostatic", "verify.wavepaths_check")
 # Modules written by others (engine side).  Import failures are recorded, not raised.
 OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls", "verify.crosslammps", "verify.crosslammps_path"]
 

@@ -12,7 +12,7 @@ from engine_ext import atomic_io
 from studies.campaign2.figures import pyplot, save
 from studies.campaign3 import config as C3
 from studies.campaign3.analysis import envelope
-from studies.campaign3.reconsolidation import COL
+from studies.campaign3.columns import COL
 
 
 def _s(v, f="{:.4g}"):

@@ -24,7 +24,7 @@ import numpy as np
 from studies import runner
 from studies.fabric import deviator_fabric, principal_values_desc, rose, shear_rate_of, von_mises
 from studies.peers import lammps
-from studies.peers.lammps_path import CONTACTS, CONTACTS_FINAL, MANIFEST, PERM, velocity_gradient
+from studies.peers.lammps_export import CONTACTS, CONTACTS_FINAL, MANIFEST, PERM, velocity_gradient
 
 SLIDING_TOL = 1e-6       # a contact is at its Coulomb (rolling) limit within this relative margin
 
