@@ -170,3 +170,85 @@ def test_sys_path_checker_fails_on_an_edit():
     assert sys_path_edits_in(src, "studies/x.py") == [
         "studies/x.py:2: sys.path.insert in <module> (the .pth of scripts/setup.sh makes the packages importable)",
         "studies/x.py:5: sys.path.append in f (the .pth of scripts/setup.sh makes the packages importable)"]
+
+
+def import_graph(sources):
+    """{module: {project modules it imports}} from {module: (source, is_package)}; `from X import
+    Y` counts as importing X.Y where that is a module. A package and its own modules are no
+    circle (the package's __init__ may re-export them), so those arrows are left out."""
+    graph = {}
+    for mod, (src, is_pkg) in sources.items():
+        deps = set()
+        for node in ast.walk(ast.parse(src, mod)):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = mod.split(".") if is_pkg else mod.split(".")[:-1]
+                if node.level:
+                    base = base[:len(base) - (node.level - 1)] if node.level > 1 else base
+                    head = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    head = node.module or ""
+                names = [head] + [f"{head}.{a.name}" for a in node.names]
+            for n in names:
+                if n in sources and n != mod and not (n.startswith(mod + ".") or mod.startswith(n + ".")):
+                    deps.add(n)
+        graph[mod] = deps
+    return graph
+
+
+def circles(graph):
+    """The import circles of the graph: each strongly connected set of two or more modules
+    (Tarjan), sorted."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in graph.get(v, ()):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return sorted(out)
+
+
+def _project_sources():
+    out = {}
+    for package, path in _files():
+        parts = _module_parts(path, package)
+        out[".".join(parts)] = (path.read_text(), path.name == "__init__.py")
+    return out
+
+
+def test_no_import_circle():
+    """No two modules import each other, directly or round a longer loop (function-level imports
+    count: they are an arrow too)."""
+    found = circles(import_graph(_project_sources()))
+    assert not found, "import circles: " + "; ".join(" <-> ".join(c) for c in found)
+
+
+def test_circle_checker_finds_direct_and_longer_circles():
+    src = {"studies.a": ("from studies import b\n", False), "studies.b": ("def f():\n    import studies.a\n", False),
+           "studies.c": ("from studies.d import x\n", False), "studies.d": ("from . import e\n", False),
+           "studies.e": ("import studies.c\n", False), "studies": ("from studies import a\n", True),
+           "studies.f": ("import studies.a\n", False)}
+    assert circles(import_graph(src)) == [["studies.a", "studies.b"], ["studies.c", "studies.d", "studies.e"]]
