@@ -7,7 +7,7 @@ cd "$(dirname "$0")/.."
 
 PKGS="yade libeigen3-dev voro++-dev pybind11-dev python3-dev python3-numpy python3-scipy \
 python3-matplotlib python3-pytest cmake g++ make libomp-dev libgtest-dev lammps liggghts openmpi-bin \
-slurm-wlm munge"
+slurm-wlm munge chromium"
 
 if [ "${SKIP_APT:-0}" != "1" ]; then
   missing=""

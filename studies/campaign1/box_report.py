@@ -27,7 +27,7 @@ import numpy as np
 
 from engine_ext.atomic_io import atomic_write_text
 
-from studies.campaign1 import box_study, delivered
+from studies.campaign1 import box_page, box_study, delivered
 from studies.campaign1.thesis_specimen import THESIS_EDGE_M
 from studies.parameters import THESIS
 
@@ -105,7 +105,9 @@ def runs(size, missing=None):
     found = []
     for boundary, sub in (("six_walls", f"{size}_six_walls"), ("periodic", f"{size}_periodic"),
                           # the control: the periodic twin at the shear amplitude the box delivers
-                          ("periodic_at_delivered_shear", f"{size}_periodic_delivered_amplitude")):
+                          ("periodic_at_delivered_shear", f"{size}_periodic_delivered_amplitude"),
+                          # the twin matched to the cube in K0 as well as e (studies.campaign1.k0_twin)
+                          ("periodic_K0_matched", f"{size}_periodic_K0match")):
         for d in sorted((root / sub).glob("*/summary.json")):
             if not (d.parent / "timeseries.csv").is_file():
                 if missing is not None:
@@ -366,6 +368,8 @@ def main(argv=None):
         if missing:
             print(f"[box report] {len(missing)} runs have no time series here (git keeps only their summaries; "
                   f"rerun them to rebuild): {OUT / 'report.json'} is left as it is", flush=True)
+            if (OUT / "report.json").is_file():     # the page still follows the committed data
+                print(f"[box report] {box_page.write(json.loads((OUT / 'report.json').read_text()), OUT)}", flush=True)
             return 0
         for r in found:
             rep["runs"].append(dict(boundary=r["boundary"], size=size, n=r["n"], e_box=r["e_label"], path=r["path"],
@@ -387,6 +391,7 @@ def main(argv=None):
     rep["figures"] += specimen_figures(rep["specimens"]) + delivered_figure(rep["delivered"])
     atomic_write_text(OUT / "report.json", json.dumps(rep, indent=1, default=_json))
     atomic_write_text(OUT / "tables.md", tables_md(rep))
+    box_page.write(rep, OUT)
     print(f"[box report] {OUT / 'report.json'}: {len(rep['specimens'])} specimens, {len(rep['runs'])} runs", flush=True)
     return 0
 
