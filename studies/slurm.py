@@ -16,8 +16,8 @@ Tasks are submitted with --requeue, and a requeued task resumes from the checkpo
 bit (tests/test_slurm.py). `--signal=TERM@120` asks for the signal two minutes before a time
 limit as well.
 
-The campaign's summarizer runs as a job that depends on the array (afterany); SUMMARIZERS
-names it per entry script. Every submission is recorded in LOGS/submission_<jobid>.json
+The campaign's report runs as a job that depends on the array (afterany); the campaign
+registry (studies.campaigns) names it, and the row checks and estimator, per entry script. Every submission is recorded in LOGS/submission_<jobid>.json
 (table SHA-256, rows, job ids); none is overwritten, and a table whose earlier submission
 still has tasks pending or running is refused.
 """
@@ -35,20 +35,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+from studies import campaigns
+
 ROOT = Path(__file__).resolve().parents[1]
-
-# The existing summarizer of each entry script's campaign (run from the submission directory).
-SUMMARIZERS = {
-    "rayleigh.py": "/usr/bin/python3 studies/summarize_campaign1.py {out}",
-    "sh.py": "/usr/bin/python3 studies/summarize_campaign1.py {out}",
-    "love.py": "/usr/bin/python3 studies/summarize_campaign1.py {out}",
-    "large_strain.py": "yade -n -x studies/large_strain.py --report",
-    "reconsolidation.py": "yade -n -x studies/reconsolidation.py --summary",
-    "angle_of_repose.py": "yade -n -x studies/angle_of_repose.py --report",
-}
-DEFAULT_OUT = {"rayleigh.py": "results/campaign1/quick", "sh.py": "results/campaign1/quick",
-               "love.py": "results/campaign1/quick"}
-
 
 DEFAULT_TIME_S = 24 * 3600.0   # requests for rows that are not estimated
 DEFAULT_MEM_MB = 2000
@@ -95,10 +84,6 @@ def read_table(path) -> list:
 
 # The command line of each entry script: TABLE_DEFAULTS (the columns a row may give), table_argv
 # (a row as options), build_parser, configs_of (the validated configurations the options run).
-SCRIPT_CLI = {"rayleigh.py": ("studies.campaign1.cli", "rayleigh"), "sh.py": ("studies.campaign1.cli", "sh"),
-              "love.py": ("studies.campaign1.cli", "love"), "large_strain.py": ("studies.campaign2.cli", None),
-              "reconsolidation.py": ("studies.campaign3.cli", None), "angle_of_repose.py": ("studies.repose.cli", None)}
-CAMPAIGN1_SCRIPTS = ("rayleigh.py", "sh.py", "love.py")
 
 
 def check_row(script_name, row):
@@ -106,13 +91,14 @@ def check_row(script_name, row):
     as the script's options, pass the script's own checks (its parser and configuration).
     Raises SlurmError naming the line. Returns the configurations the row would run (None for
     a script this module does not know: its rows are checked in their tasks)."""
-    if script_name not in SCRIPT_CLI:
+    camp = campaigns.by_script(script_name)
+    if camp is None:
         return None
     import importlib
     import math
     import types
-    mod_name, family = SCRIPT_CLI[script_name]
-    cli = importlib.import_module(mod_name)
+    family = camp.scripts[script_name]
+    cli = importlib.import_module(camp.cli)
     vals = {k: v for k, v in row["values"].items() if k != "description" and not k.startswith("!")}
     unknown = sorted(set(vals) - set(cli.TABLE_DEFAULTS))
     if unknown:
@@ -230,13 +216,15 @@ def requests(script_name, rows, cfgs, time_s=None, mem_mb=None) -> tuple:
     """(wall s, memory MB, per-row estimates) of the array: time_s and mem_mb as given, else
     estimated per row (studies.slurm_estimate) for the campaign-1 scripts and the largest taken,
     else DEFAULT_TIME_S / DEFAULT_MEM_MB; a row's max_wall caps its time."""
-    from studies import slurm_estimate
+    import importlib
+    camp = campaigns.by_script(script_name)
+    estimator = importlib.import_module(camp.estimator) if camp and camp.estimator else None
     est = []
     for r, c in zip(rows, cfgs):
         mw = float(r["values"].get("max_wall", 0) or 0) or None
-        if c and script_name in CAMPAIGN1_SCRIPTS:
+        if c and estimator is not None:
             out = r["values"].get("out", "").strip("'\"") or None
-            e = slurm_estimate.row_request(c, row_threads(r), out, mw)
+            e = estimator.row_request(c, row_threads(r), out, mw)
         else:
             e = dict(time_s=row_wall_s(r, DEFAULT_TIME_S), mem_mb=DEFAULT_MEM_MB, pps_source="defaults (not a campaign-1 row)")
         est.append(dict(line=r["line"], **e))
@@ -273,10 +261,11 @@ def submit(table, script, logs=None, time_s=None, mem_mb=None, summary=None, dry
     wall, mem_mb, est = requests(script.name, rows, cfgs, time_s, mem_mb)
     text = array_script(table, script, rows, logs, wall, mem_mb, workdir)
     if summary is None:
-        summary = SUMMARIZERS.get(script.name)
+        camp = campaigns.by_script(script.name)
+        summary = camp.report if camp else None
         if summary:
             out = next((r["values"].get("out", "").strip("'\"") for r in rows if r["values"].get("out")), "") or \
-                DEFAULT_OUT.get(script.name, "")
+                camp.default_out
             summary = summary.format(out=shlex.quote(out))
     rec = dict(table=str(table.resolve()), table_sha256=hashlib.sha256(table.read_bytes()).hexdigest(),
                script=str(script.resolve()), workdir=str(workdir), logs=str(logs.resolve()),

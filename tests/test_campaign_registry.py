@@ -1,0 +1,43 @@
+"""The campaign registry (studies.campaigns): every entry script at the top of studies/ that runs
+a table is registered once, every registered script and module exists, and the Slurm submitter
+finds a campaign's report through it."""
+import importlib
+
+from studies import REPO_ROOT, campaigns, slurm
+
+
+
+def test_every_table_script_is_registered_once():
+    scripts = [s for c in campaigns.CAMPAIGNS for s in c.scripts]
+    assert len(scripts) == len(set(scripts))
+    for s in scripts:
+        assert (REPO_ROOT / "studies" / s).is_file(), s
+    for c in campaigns.CAMPAIGNS:
+        cli = importlib.import_module(c.cli)
+        assert isinstance(cli.TABLE_DEFAULTS, dict) and callable(cli.table_argv), c.name
+        if c.estimator:
+            assert callable(importlib.import_module(c.estimator).row_request)
+
+
+def test_lookup_by_script_and_name():
+    assert campaigns.by_script("love.py").scripts["love.py"] == "love"
+    assert campaigns.by_script("large_strain.py").name == "campaign2"
+    assert campaigns.by_script("nothing.py") is None
+    try:
+        campaigns.by_name("campaign9")
+    except KeyError as exc:
+        assert "campaign1" in str(exc)
+    else:
+        raise AssertionError("an unregistered name was accepted")
+
+
+def test_slurm_checks_a_row_through_the_registry():
+    """A campaign-2 row is parsed by campaign 2's own command line; an unknown column is refused."""
+    row = dict(line=7, description="x", values={"description": "x", "mode": "'quick'", "monotonic": "1"})
+    try:
+        slurm.check_row("large_strain.py", dict(row, values=dict(row["values"], bogus="1")))
+    except slurm.SlurmError as exc:
+        assert "bogus" in str(exc) and "large_strain.py" in str(exc)
+    else:
+        raise AssertionError("an unknown column was accepted")
+    assert slurm.check_row("demo.py", row) is None
