@@ -55,6 +55,16 @@ def table(columns, rows, mark_column=None):
     return dict(kind="table", columns=list(columns), rows=[list(r) for r in rows], mark_column=mark_column)
 
 
+def md_table(lines, mark_column=None):
+    """A table block from markdown table lines ("| a | b |"; the separator row is skipped), so a
+    report's markdown tables feed its page without being written twice."""
+    rows = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in lines if ln.strip().startswith("|")]
+    rows = [r for r in rows if not all(set(c) <= set("-: ") for c in r)]
+    if not rows:
+        raise ValueError("md_table: no table lines")
+    return table(rows[0], rows[1:], mark_column)
+
+
 def figure(png_path, caption):
     return dict(kind="figure", path=str(png_path), caption=caption)
 

@@ -95,3 +95,39 @@ def test_the_thesis_box_page_from_its_committed_report(tmp_path):
     chk = _self_check(page, tmp_path)
     assert chk["errors"] == [] and len(chk["figures"]) == len(rep["figures"]) >= 3
     assert all(f["natural_w"] > 0 and f["w"] > 0 and f["h"] > 0 for f in chk["figures"])
+
+
+def test_campaign2_page_from_its_committed_runs(tmp_path):
+    """Campaign 2's report, rewritten in a temporary folder from the committed runs' summaries and
+    time series, writes report.html: every finding marked, every figure drawn, no errors."""
+    import shutil as sh
+    from studies import REPO_ROOT
+    from studies.campaign2 import report
+    src = REPO_ROOT / "results" / "campaign2" / "quick"
+    for s in src.glob("*/summary.json"):
+        d = tmp_path / "c2" / s.parent.name
+        d.mkdir(parents=True)
+        for f in ("summary.json", "timeseries.csv"):
+            if (s.parent / f).is_file():
+                sh.copy(s.parent / f, d / f)
+    out = report.write_report(tmp_path / "c2", quiet=True)
+    assert {f["mark"] for f in out["findings"]} <= set(R.MARKS)
+    chk = _self_check(tmp_path / "c2" / "report.html", tmp_path)
+    assert chk["errors"] == [] and len(chk["figures"]) >= 1
+    assert all(f["natural_w"] > 0 and f["w"] > 0 for f in chk["figures"])
+
+
+def test_campaign3_page_from_its_committed_summary(tmp_path):
+    """Campaign 3's page from the committed mono campaign's summary and figure: every finding
+    marked, the figure drawn, no errors."""
+    import shutil as sh
+    from studies import REPO_ROOT
+    from studies.campaign3 import report
+    src = REPO_ROOT / "results" / "campaign3" / "quick" / "mono_prepmu0.2"
+    for f in list(src.glob("*.png")) + [src / "summary.json"]:
+        sh.copy(f, tmp_path / f.name)
+    page = report.write_page(tmp_path, json.loads((tmp_path / "summary.json").read_text()))
+    chk = _self_check(page, tmp_path)
+    assert chk["errors"] == [] and len(chk["figures"]) == len(list(src.glob("*.png"))) >= 1
+    assert all(f["natural_w"] > 0 and f["w"] > 0 for f in chk["figures"])
+    assert 'class="mark"' in page.read_text()

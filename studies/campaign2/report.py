@@ -1,6 +1,6 @@
 """Campaign 2's report over the runs in a folder (each OUT/<label>/summary.json): the runs table
 (campaign_summary.csv, README.md), the "thesis against this run" table of every chapter-5
-finding (spec/campaigns.md), each marked agrees / disagrees / not testable here by a stated
+finding (spec/campaigns.md), each marked agrees / disagrees / not testable by a stated
 measured criterion, and the comparison figures (tau-gamma of every amplitude; the frequency
 study)."""
 from __future__ import annotations
@@ -17,7 +17,7 @@ from engine_ext import atomic_io
 from studies.campaign2.config import FREQUENCY_STUDY_HZ
 from studies.campaign2.outputs import phase_transformation
 
-AGREE, DISAGREE, UNTESTED = "agrees", "disagrees", "not testable here"
+AGREE, DISAGREE, UNTESTED = "agrees", "disagrees", "not testable"
 
 
 def load_runs(out):
@@ -284,6 +284,7 @@ def write_report(out, quiet=False):
         indent=1))
     for prep, rs in groups.items():
         comparison_figure(out, rs, prep)
+    write_page(out, runs, allF)
     if not quiet:
         print("\n".join(L), flush=True)
     return dict(runs=len(runs), findings=[dict(preparation=prep, finding=a, mark=b) for prep, F in allF.items()
@@ -351,3 +352,29 @@ def comparison_figure(out, runs, prep):
     tag = "".join(ch if ch.isalnum() or ch in ".-" else "_" for ch in prep)[:80]
     fig.savefig(out / f"all_runs_tau_{tag}.png", dpi=110)
     plt.close(fig)
+
+
+def write_page(out, runs, allF):
+    """out/report.html: the runs, the specimens, the findings per preparation (thesis beside
+    run, marked), the figures and the runs' folders, on one page (studies.report_page)."""
+    from studies import report_page as R
+    b = [R.para("Undrained simple shear of a walled specimen to 100 % strain (thesis ch. 5). Compression-positive; "
+                "gamma > 0 when the bottom wall moves +x; tau = sigma_zx of the measurement cube."),
+         R.heading("What was run"),
+         R.commands("yade-batch -j 2 studies/tables/large_strain.table studies/large_strain.py",
+                    f"yade -n -x studies/large_strain.py --report --out {out}"),
+         R.para(f"{len(runs)} runs; the quick mode's scaling (2000 spheres in a 16 mm section, E = 1e8 Pa) is stated "
+                "in each run's README."),
+         R.heading("Specimens"), R.md_table(specimen_lines(runs)),
+         R.heading("Runs"),
+         R.table(["run", "programme", "A", "f (Hz)", "stop", "tau peak (kPa)", "liquefied", "cycles to liq.", "wall (s)"],
+                 [[r["label"], r["programme"], r["amplitude"], r["frequency_hz"], r["stop"], r["tau_peak_kPa"],
+                   r.get("liquefied"), r.get("cycles_to_liquefaction"), r["wall_time_s"]] for r in runs])]
+    for prep, F in sorted(allF.items()):
+        b += [R.heading(f"Findings: the thesis beside this run, {prep}"),
+              R.table(["finding (thesis ch. 5)", "mark", "measured", "criterion"], F, mark_column=1)]
+    b.append(R.heading("Figures"))
+    b += [R.figure(f, f.name) for f in sorted(Path(out).glob("all_runs_tau_*.png"))]
+    b += [R.heading("The runs' folders"), R.links([(r["label"], f"{r['label']}/README.md") for r in runs])]
+    return R.write(Path(out) / "report.html", "Campaign 2: undrained simple shear to 100 % strain", b)
+

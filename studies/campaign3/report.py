@@ -1,7 +1,7 @@
 """Campaign 3's README of one specimen's campaign: the specimen, the cyclic stage, the C_r table
 beside the thesis's table 6.1 / 6.2, the Delta e split, the rate study, and the 'thesis against
 this run' table of every chapter-6 finding (spec/campaigns.md), each marked agrees, disagrees or
-not testable here by a stated criterion."""
+not testable by a stated criterion."""
 from __future__ import annotations
 
 from engine_ext import atomic_io
@@ -160,3 +160,37 @@ def write_campaign_readme(root, summ):
     lines += [f"| {f} | {m} |" for f, m in findings(summ)]
     lines += ["", "Notes: " + "; ".join(summ["notes"] + [summ["config"]["rate_reading"]])]
     atomic_io.atomic_write_text(root / "README.md", "\n".join(lines) + "\n")
+    write_page(root, summ)
+
+
+def write_page(root, summ):
+    """root/report.html: the specimen, the cyclic stage, C_r beside the thesis's table, the
+    findings (marked), the figures and the branches' folders, on one page (studies.report_page)."""
+    from pathlib import Path
+    from studies import report_page as R
+    rec, L = summ["specimen_record"], summ["cycle_of_liquefaction"]
+    th = summ["thesis"]
+    b = [R.para("Reconsolidation after undrained cyclic simple shear at gamma = 0.1 % (thesis ch. 6). kPa, "
+                "compression-positive; e between the walls."),
+         R.heading("What was run"),
+         R.commands(f"yade -n -x studies/reconsolidation.py --specimen {summ['specimen']}"),
+         R.para("Notes: " + "; ".join(summ["notes"] + [summ["config"]["rate_reading"]])),
+         R.heading("Specimen"),
+         R.table(["", "sigma'_v0 (kPa)", "K0", "e", "Z", "Z_m", "unstable share"],
+                 [["this run", rec["sigma_v_cube_Pa"] / 1e3, rec["K0_cube"], rec["e_global"], rec["Z"], rec["Zm"],
+                   rec.get("unstable0")],
+                  ["thesis", th["sigma_v0_kPa"], None, None, None, th["Zm0"], None]]),
+         R.heading("Cyclic stage"),
+         R.para((f"Liquefied in cycle {L}" if L else f"No liquefaction in {summ['cycles_run']:.0f} cycles") +
+                f" (thesis: cycle {th['cycle_of_liquefaction']}). sigma'_v at the end of each cycle (kPa): " +
+                ", ".join(f"{v:.2f}" for v in summ["sv_end_of_cycle_kPa"])),
+         R.heading("Recompression index beside the thesis's table"), R.md_table(cr_table(summ).splitlines()),
+         R.heading("Findings: the thesis beside this run"),
+         R.table(["finding", "mark", "measured", "criterion"], [[f, *m.split(" | ", 2)] for f, m in findings(summ)],
+                 mark_column=1),
+         R.heading("Figures")]
+    b += [R.figure(f, f.name) for f in sorted(Path(root).glob("*.png"))]
+    b += [R.heading("The branches' folders"),
+          R.links([(d.name, f"{d.name}/README.md") for d in sorted(Path(root).glob("branch_*")) if d.is_dir()])]
+    return R.write(Path(root) / "report.html", f"Campaign 3, {summ['specimen']}disperse specimen ({summ['mode']} mode)",
+                   b)
