@@ -21,7 +21,7 @@ transformation, e (whole specimen and interior), boundary and preparation. Runs 
 these keys existed get them from their timeseries.csv (collapse = the output at the start of
 the interval with the largest drop of log10 p'). Writes OUT/matrix.md, OUT/matrix.json and
 OUT/<cell>_p_vs_cycle.png; the thesis-against-this-project rows of the defaults and density cells
-come from studies/summarize_campaign1.findings."""
+come from studies.campaign1.report.findings."""
 from __future__ import annotations
 
 import argparse
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from studies import summarize_campaign1 as SC
+from studies.campaign1 import report as SC
 from studies.campaign1.config import WALL_LAYER, interior_e_of_box, layer_share
 from studies.campaign1.measures import collapse_index
 from studies.campaign1.outputs import boundary_of, rnde_of
@@ -189,7 +189,7 @@ def figure(cell, out):
 
 
 def thesis_rows(cells, key):
-    """summarize_campaign1.findings on one cell's runs (both densities)."""
+    """studies.campaign1.report.findings on one cell's runs (both densities)."""
     dens = next(c for c in cells if c["key"] == key)
     runs = []
     for v in dens["variants"]:

@@ -30,7 +30,7 @@ class Campaign:
 
 CAMPAIGNS: Tuple[Campaign, ...] = (
     Campaign("campaign1", {"rayleigh.py": "rayleigh", "sh.py": "sh", "love.py": "love"}, "studies.campaign1.cli",
-             "/usr/bin/python3 studies/summarize_campaign1.py {out}", "results/campaign1/quick",
+             "/usr/bin/python3 studies/rayleigh.py --report --out {out}", "results/campaign1/quick",
              estimator="studies.slurm_estimate", description="SH, Love and Rayleigh wave strain paths (thesis ch. 4)"),
     Campaign("campaign2", {"large_strain.py": None}, "studies.campaign2.cli",
              "yade -n -x studies/large_strain.py --report", "results/campaign2/quick",

@@ -10,6 +10,11 @@ def in_yade() -> bool:
     return "yade" in sys.modules and hasattr(builtins, "O")
 
 
+def in_batch() -> bool:
+    """A yade-batch or Slurm-array job (the row's YADE_BATCH=TABLE:LINE is set)."""
+    return bool(os.environ.get("YADE_BATCH"))
+
+
 def wait_if_batch() -> None:
     """Under yade-batch, tell the batch this job is done (a no-op elsewhere)."""
     if in_yade():

@@ -12,7 +12,7 @@ from studies.campaign1.config import run_config
 from studies.campaign1.paths import deformation_formula
 from studies.campaign1.run import run_path
 from studies.peers import lammps_path
-from studies.summarize_campaign1 import _read_series, gather
+from studies.campaign1.report import _read_series, gather
 
 pytestmark = pytest.mark.skipif(shutil.which("lmp") is None, reason="lmp not found (Debian package lammps)")
 

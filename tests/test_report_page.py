@@ -131,3 +131,27 @@ def test_campaign3_page_from_its_committed_summary(tmp_path):
     assert chk["errors"] == [] and len(chk["figures"]) == len(list(src.glob("*.png"))) >= 1
     assert all(f["natural_w"] > 0 and f["w"] > 0 for f in chk["figures"])
     assert 'class="mark"' in page.read_text()
+
+
+def test_campaign1_report_command_from_the_committed_runs(tmp_path):
+    """`studies/rayleigh.py --report --out DIR` on a copy of the committed quick e = 0.79 runs:
+    exit 0, the findings printed with the page's path, and the page draws every figure."""
+    import shutil as sh
+    import sys
+    from studies import REPO_ROOT
+    src = REPO_ROOT / "results" / "campaign1_quick_e0.79" / "runs"
+    for d in src.iterdir():
+        (tmp_path / "c1" / d.name).mkdir(parents=True)
+        for f in ("summary.json", "timeseries.csv"):
+            sh.copy(d / f, tmp_path / "c1" / d.name / f)
+    r = subprocess.run([sys.executable, str(REPO_ROOT / "studies" / "rayleigh.py"), "--report", "--out",
+                        str(tmp_path / "c1")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "thesis beside this run" in r.stdout and str(tmp_path / "c1" / "report.html") in r.stdout
+    assert any(w in r.stdout for w in ("agrees", "disagrees"))
+    chk = _self_check(tmp_path / "c1" / "report.html", tmp_path)
+    assert chk["errors"] == [] and len(chk["figures"]) == 3
+    assert all(f["natural_w"] > 0 and f["w"] > 0 for f in chk["figures"])
+    r = subprocess.run([sys.executable, str(REPO_ROOT / "studies" / "rayleigh.py"), "--report", "--out",
+                        str(tmp_path / "empty")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no campaign-1 runs" in r.stderr

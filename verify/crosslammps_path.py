@@ -57,7 +57,7 @@ def _engine_stress(deck, steps, perturb=0.0):
 
 def path_variant(cfg, tmp, rolling=True, twisting=True, mu=None):
     from studies.peers import lammps_path
-    from studies.summarize_campaign1 import _read_series
+    from studies.campaign1.report import _read_series
     deck = Path(tmp) / f"deck_{int(rolling)}{int(twisting)}_{mu}"
     lammps_path.export(cfg, deck, cycles=1.0, rolling=rolling, twisting=twisting, mu=mu)
     s = lammps_path.run(deck, figures=False)

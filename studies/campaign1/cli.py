@@ -17,7 +17,7 @@ from studies.campaign1.config import BOUNDARIES, E_BASES, FAMILIES, PREPARATIONS
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
-from studies.yade_host import entry, in_yade, read_table_row, wait_if_batch
+from studies.yade_host import entry, in_batch, in_yade, read_table_row, wait_if_batch
 
 
 def build_parser(family=None):
@@ -49,6 +49,9 @@ def build_parser(family=None):
     ap.add_argument("--out", default=None, help="output root; each path writes OUT/<path>_e<e>/ "
                     "(default results/campaign1/<mode>)")
     ap.add_argument("--seed", type=int, default=SPECIMEN_SEED, help=f"specimen seed (default {SPECIMEN_SEED})")
+    ap.add_argument("--report", action="store_true", help="only (re)write the campaign's report of the runs under "
+                    "OUT (campaign1_report.md/.json, figures, report.html; studies.campaign1.report) and print its "
+                    "findings")
     ap.add_argument("--threads", type=int, default=1, help="engine OpenMP threads (default 1)")
     ap.add_argument("--n", type=int, default=None, help="particles of the target-e specimen (default 2000 quick; "
                     "reference: 16672 at e = 0.79, 17053 at e = 0.75)")
@@ -216,8 +219,10 @@ def main(argv=None, family=None):
             if t is not None:
                 argv = t
     args = build_parser(family).parse_args(argv)
-    cfgs = configs_from_args(args, family)     # refuses bad options before any work
     out = Path(args.out) if args.out else ROOT / "results" / "campaign1" / args.mode
+    if args.report:
+        return _report(out)
+    cfgs = configs_from_args(args, family)     # refuses bad options before any work
     sc = cfgs[0]["frequency_scaling"]
     if sc is not None and not args.quiet:
         print(f"[campaign1] quick mode: frequency {sc['frequency_hz']:g} Hz = {sc['scale_vs_thesis']:g} x the "
@@ -233,7 +238,20 @@ def main(argv=None, family=None):
         results.append(run_path(cfg, out, resume=resume, figures=not args.no_figures, quiet=args.quiet,
                                 bridge=bridge))
     update_rnde(out)
+    if not args.quiet and not in_batch():
+        _report(out)
     wait_if_batch()
     return results
+
+
+def _report(out):
+    """The campaign's report of the runs under out, with its findings printed (the main command
+    ends with it)."""
+    from studies.campaign1 import report
+    if not any(Path(out).rglob("summary.json")):
+        raise ValueError(f"out: no campaign-1 runs (*/summary.json) under {out}")
+    runs, rows = report.report([Path(out)], Path(out))
+    report.print_findings(rows, out)
+    return runs
 
 

@@ -1,6 +1,6 @@
 """A LAMMPS run of an exported campaign-1 deck (studies.peers.lammps_path), read back into the
 campaign's own run folder: timeseries.csv with campaign 1's columns (engine axes, compression-
-positive), summary.json, rose files, figures and README, so that studies/summarize_campaign1.py
+positive), summary.json, rose files, figures and README, so that studies/campaign1/report.py
 and the figures work on it unchanged; and the figure of its stress path beside engine_ext's.
 
 Columns as the engine writes them (studies.campaign1.measures), with these sources:
@@ -212,7 +212,7 @@ def write_run(deck_dir, res, out=None, figures=True, quiet=False) -> dict:
 
 
 def _series(d):
-    from studies.summarize_campaign1 import _read_series
+    from studies.campaign1.report import _read_series
     got = _read_series(d)
     if got is None:
         raise FileNotFoundError(f"{d}/timeseries.csv: missing or empty")

@@ -1,17 +1,19 @@
-"""Campaign 1 summary: gathers every job's summary.json into one report (markdown + PNG).
+"""Campaign 1's report: gathers every job's summary.json into one report (markdown, JSON, PNG
+and report.html).
 
-    /usr/bin/python3 studies/summarize_campaign1.py [ROOT ...] [--out DIR]
+    /usr/bin/python3 studies/rayleigh.py --report [--out DIR]       (also sh.py, love.py)
+    /usr/bin/python3 -m studies.campaign1.report [ROOT ...] [--out DIR]
 
 ROOT (default results/campaign1/quick) is searched recursively for */summary.json (the
 folders written by studies/sh.py, love.py, rayleigh.py or yade-batch with
 studies/tables/campaign1.table). Writes DIR/campaign1_report.md, DIR/campaign1_report.json,
 DIR/rnde.png (RNDE against AR and RSN for each density), DIR/eqv_at_liquefaction.png and
-DIR/esrr_vs_eqv_all.png (default DIR: the first ROOT).
+DIR/esrr_vs_eqv_all.png and DIR/report.html (default DIR: the first ROOT).
 
 RNDE is recomputed here: NDE at initial liquefaction of a path divided by that of SHV at
 the same void-ratio label e (runs that did not liquefy have none). The "thesis vs this
 run" table checks the findings reported for campaign 1 (spec/campaigns.md); each row says
-agrees / disagrees / not available, with the numbers.
+agrees / disagrees / not testable, with the numbers.
 """
 from __future__ import annotations
 
@@ -26,7 +28,7 @@ import numpy as np
 from studies.campaign1.measures import collapse_index
 from studies.campaign1.outputs import rnde_group, rnde_of
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 FAMILY_ORDER = ("sh", "love", "rayleigh")
 
@@ -123,7 +125,7 @@ def findings(runs):
         by_e.setdefault(float(s["e"]), []).append(s)
 
     def status(ok):
-        return "not available" if ok is None else ("agrees" if ok else "disagrees")
+        return "not testable" if ok is None else ("agrees" if ok else "disagrees")
 
     # 1. liquefaction rate in eps*_eqv: Rayleigh > Love > SH  <=>  eps_eqv at liquefaction R < L < SH
     txt, oks = [], []
@@ -356,7 +358,48 @@ def report(roots, out):
         indent=2, sort_keys=True), encoding="utf-8")
     if runs:
         make_plots(runs, out)
+    write_page(out, runs, rows, roots)
     return runs, rows
+
+
+def write_page(out, runs, rows, roots):
+    """out/report.html: what was run, the runs, the findings (thesis beside run, marked), the
+    figures and the runs' folders (studies.report_page)."""
+    from studies import report_page as R
+    modes = sorted({(s.get("mode"), s.get("frequency_hz"), s.get("n_particles")) for s in runs}, key=str)
+    b = [R.para("Liquefaction under SH-, Love- and Rayleigh-wave strain paths (thesis ch. 4). Stresses "
+                "compression-positive; RNDE = NDE at initial liquefaction / NDE of SHV at the same e."),
+         R.heading("What was run"),
+         R.commands("yade -n -x studies/rayleigh.py", f"/usr/bin/python3 studies/rayleigh.py --report --out {out}"),
+         R.para(f"{len(runs)} run(s) from {', '.join(str(r) for r in roots)}. Settings: " +
+                "; ".join(f"{m} mode, f = {f:g} Hz, N = {n}" for m, f, n in modes if f is not None)),
+         R.heading("Runs"),
+         R.table(["path", "e", "e specimen", "liquefied", "cycles to liq.", "NDE at liq.", "RNDE", "wall (s)"],
+                 [[s["path"], float(s["e"]), s.get("e_specimen"), bool(s.get("liquefied")),
+                   s.get("cycles_to_liquefaction"), s.get("nde_at_liquefaction"), s.get("rnde"),
+                   s.get("wall_time_s")] for s in runs]),
+         R.heading("Findings: the thesis beside this run"),
+         R.table(["finding", "thesis", "this run", "mark"], rows, mark_column=3),
+         R.heading("Figures")]
+    b += [R.figure(out / f, f) for f in ("rnde.png", "eqv_at_liquefaction.png", "esrr_vs_eqv_all.png")
+          if (out / f).is_file()]
+    rel = []
+    for s in runs:
+        try:
+            rel.append((s["label"] if "label" in s else s["path"], str(Path(s["_dir"]).resolve().relative_to(
+                out.resolve())) + "/README.md"))
+        except ValueError:
+            rel.append((s.get("label", s["path"]), str(Path(s["_dir"]).resolve() / "README.md")))
+    b += [R.heading("The runs' folders"), R.links(rel)]
+    return R.write(out / "report.html", "Campaign 1: SH, Love and Rayleigh wave strain paths", b)
+
+
+def print_findings(rows, out):
+    """The findings table and the page's path, as the main command ends."""
+    print("[campaign1] thesis beside this run:", flush=True)
+    for f, t, r, st in rows:
+        print(f"  {st:13s} {f}: {r} (thesis: {t})", flush=True)
+    print(f"[campaign1] report: {Path(out) / 'report.html'}", flush=True)
 
 
 def main(argv=None):
@@ -368,8 +411,7 @@ def main(argv=None):
     out = Path(a.out) if a.out else roots[0]
     runs, rows = report(roots, out)
     print(f"[summary] {len(runs)} runs -> {out / 'campaign1_report.md'}")
-    for f, t, r, st in rows:
-        print(f"  {st:13s} {f}: {r}")
+    print_findings(rows, out)
     return 0
 
 
