@@ -69,6 +69,24 @@ def format_row(row) -> str:
     return ",".join(repr(float(x)) for x in row)
 
 
+def read_timeseries(path):
+    """(names, rows) of a time series written by run(): the '#' header skipped, the names line,
+    then one row per output as an (n, len(names)) float array (n may be 0). The one reader of
+    the format format_row and csv_header write."""
+    lines = [ln for ln in Path(path).read_text().splitlines() if ln and not ln.startswith("#")]
+    if not lines:
+        raise ValueError(f"{path}: no names line (not a runner time series)")
+    names = lines[0].split(",")
+    rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]], dtype=float)
+    return names, rows.reshape(len(lines) - 1, len(names))
+
+
+def read_columns(path) -> dict:
+    """{name: column array} of a runner time series (read_timeseries)."""
+    names, rows = read_timeseries(path)
+    return {n: rows[:, k] for k, n in enumerate(names)}
+
+
 def hms(seconds: float) -> str:
     if not math.isfinite(seconds):
         return "?"

@@ -150,7 +150,7 @@ def test_campaign1_report_command_from_the_committed_runs(tmp_path):
     assert "thesis beside this run" in r.stdout and str(tmp_path / "c1" / "report.html") in r.stdout
     assert any(w in r.stdout for w in ("agrees", "disagrees"))
     chk = _self_check(tmp_path / "c1" / "report.html", tmp_path)
-    assert chk["errors"] == [] and len(chk["figures"]) == 3
+    assert chk["errors"] == [] and len(chk["figures"]) == 5
     assert all(f["natural_w"] > 0 and f["w"] > 0 for f in chk["figures"])
     r = subprocess.run([sys.executable, str(REPO_ROOT / "studies" / "rayleigh.py"), "--report", "--out",
                         str(tmp_path / "empty")], capture_output=True, text=True, timeout=120)

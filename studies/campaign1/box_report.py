@@ -17,7 +17,6 @@ RNDE = NDE / NDE of SHV at the same e, boundary and size."""
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import math
 import sys
@@ -30,6 +29,7 @@ from engine_ext.atomic_io import atomic_write_text
 from studies.campaign1 import box_page, box_study, delivered
 from studies.campaign1.thesis_specimen import THESIS_EDGE_M
 from studies.parameters import THESIS
+from studies.runner import read_columns
 
 OUT = box_study.OUT
 ESRR99_KPA = 1.0     # the measurement cube's p' below 1 kPa (ESRR 0.99): where the thesis's cube would read liquefaction
@@ -41,10 +41,7 @@ THESIS_CYCLES_E075 = {"Rayleigh_RSN0": (12, 14), "Rayleigh_RSN0.25": (12, 14), "
 
 
 def read_series(path):
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].startswith("#")]
-    head, body = rows[0], np.asarray(rows[1:], dtype=float)
-    return {h: body[:, k] for k, h in enumerate(head)}
+    return read_columns(path)
 
 
 def _tensor(c, prefix, suffix):

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from studies.campaign1 import report_extra
 from studies.campaign1.measures import collapse_index
 from studies.campaign1.outputs import rnde_group, rnde_of
 
@@ -75,12 +76,9 @@ def _read_series(d):
     f = Path(d) / "timeseries.csv"
     if not f.exists():
         return None
-    lines = [ln for ln in f.read_text().splitlines() if ln and not ln.startswith("#")]
-    if len(lines) < 2:
-        return None
-    names = lines[0].split(",")
-    A = np.array([[float(x) for x in ln.split(",")] for ln in lines[1:]])
-    return {n: A[:, k] for k, n in enumerate(names)}
+    from studies.runner import read_timeseries
+    names, A = read_timeseries(f)
+    return {n: A[:, k] for k, n in enumerate(names)} if len(A) else None
 
 
 def z_at_collapse_start(series):
@@ -358,6 +356,7 @@ def report(roots, out):
         indent=2, sort_keys=True), encoding="utf-8")
     if runs:
         make_plots(runs, out)
+        report_extra.write(runs, out)
     write_page(out, runs, rows, roots)
     return runs, rows
 
@@ -381,7 +380,8 @@ def write_page(out, runs, rows, roots):
          R.heading("Findings: the thesis beside this run"),
          R.table(["finding", "thesis", "this run", "mark"], rows, mark_column=3),
          R.heading("Figures")]
-    b += [R.figure(out / f, f) for f in ("rnde.png", "eqv_at_liquefaction.png", "esrr_vs_eqv_all.png")
+    b += [R.figure(out / f, f) for f in ("rnde.png", "eqv_at_liquefaction.png", "esrr_vs_eqv_all.png",
+                                         "p_vs_cycle_all.png", "z_vs_p_all.png")
           if (out / f).is_file()]
     rel = []
     for s in runs:

@@ -50,8 +50,8 @@ def _pick(runs, boundary="walls", programme=None, amplitude=None, frequency=None
 def _timeseries(out, label):
     from studies.campaign2.measures import COL
     p = Path(out) / label / "timeseries.csv"
-    rows = [l for l in p.read_text().splitlines() if l and not l.startswith("#")][1:]
-    return np.array([[float(v) for v in l.split(",")] for l in rows]), COL
+    from studies.runner import read_timeseries
+    return read_timeseries(p)[1], COL
 
 
 def _s(v, f="{:.3g}"):

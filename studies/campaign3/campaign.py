@@ -7,8 +7,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
+from studies import runner
 from studies.campaign2.run import shear_simulation
 from studies.campaign3 import config as C3
 from studies.campaign3 import cyclic, outputs
@@ -81,8 +80,7 @@ def run_campaign(ccfg, out_root, branches="all", rate_per_s=None, target_kPa=Non
 
 def read_timeseries(path):
     """The rows of a runner time series (its '#' header and the names line skipped)."""
-    lines = [ln for ln in Path(path).read_text().splitlines() if ln and not ln.startswith("#")]
-    return np.asarray([[float(v) for v in ln.split(",")] for ln in lines[1:]], dtype=float).reshape(len(lines) - 1, -1)
+    return runner.read_timeseries(path)[1]
 
 
 def read_branches(root):

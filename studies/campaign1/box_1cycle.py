@@ -1,6 +1,6 @@
 """Table of the nine campaign-1 paths for one cycle in the box of six walls (issue 8).
 
-    /usr/bin/python3 results/campaign1_box_1cycle/summarize.py results/campaign1/box_1cycle results/campaign1_box_1cycle
+    /usr/bin/python3 -m studies.campaign1.box_1cycle results/campaign1/box_1cycle results/campaign1_box_1cycle
 
 Reads each run's summary.json and timeseries.csv, copies them to OUT/runs/<label>/ and writes
 OUT/README.md (compression-positive stresses, kPa)."""
@@ -11,12 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-def read(ts):
-    lines = [ln for ln in open(ts) if not ln.startswith("#")]
-    names = lines[0].strip().split(",")
-    rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
-    return {n: rows[:, k] for k, n in enumerate(names)}
+from studies.runner import read_columns as read
 
 
 def main(src, out):
@@ -37,7 +32,7 @@ def main(src, out):
              "Made by:", "",
              "    yade -n -x studies/rayleigh.py --boundary box --paths SHH SHV Love_AR0.25 Love_AR1 Love_AR4 \\",
              "        Rayleigh_RSN0 Rayleigh_RSN0.25 Rayleigh_RSN1 Rayleigh_RSN4 --cycles 1 --out results/campaign1/box_1cycle",
-             "    /usr/bin/python3 results/campaign1_box_1cycle/summarize.py results/campaign1/box_1cycle "
+             "    /usr/bin/python3 -m studies.campaign1.box_1cycle results/campaign1/box_1cycle "
              "results/campaign1_box_1cycle", "",
              "Quick mode (240 Hz, 48 outputs per cycle, the first of the ten ramp cycles), 2000 particles in a box of six "
              "frictionless cell-face walls (E = 1e9 Pa) that deform with F(t); specimen made in the box "

@@ -1,9 +1,5 @@
-"""Extra numbers and figures for this report, from the runs' timeseries.csv and summary.json:
-
-    /usr/bin/python3 results/campaign1_quick_e0.79/extra_figures.py [RUNS_ROOT] [OUT]
-
-RUNS_ROOT (default results/campaign1/quick) holds <path>_e0.79/ folders. Writes OUT/extra.json,
-OUT/p_vs_cycle_all.png and OUT/z_vs_p_all.png (default OUT: this folder).
+"""The campaign-1 report's extra numbers and figures (studies.campaign1.report calls it), from
+the runs' time series: OUT/extra.json, OUT/p_vs_cycle_all.png and OUT/z_vs_p_all.png.
 
 - Z at the first output with p' below 10, 1 and 0.1 kPa (the thesis: liquefaction comes
   suddenly when Z nears 2; the summaries' z_previous_output is Z at the last output before
@@ -13,26 +9,15 @@ OUT/p_vs_cycle_all.png and OUT/z_vs_p_all.png (default OUT: this folder).
 - Cycles over which p' falls from 10 kPa to 0.1 kPa and to the 1e-3 kPa stop.
 - Max inertial number while p' >= 50 kPa and >= 10 kPa.
 - ESRR oscillation: RMS, over the full cycles before liquefaction, of ESRR minus its
-  least-squares line within each cycle (studies/summarize_campaign1.py's measure, range
+  least-squares line within each cycle (studies.campaign1.report's measure, range
   minus net change, is 0 when ESRR never decreases within a cycle).
 """
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parents[1]
-ORDER = ["SHH", "SHV", "Love_AR0.25", "Love_AR1", "Love_AR4",
-         "Rayleigh_RSN0", "Rayleigh_RSN0.25", "Rayleigh_RSN1", "Rayleigh_RSN4"]
-
-
-def read(d):
-    lines = [ln for ln in (d / "timeseries.csv").read_text().splitlines() if ln and not ln.startswith("#")]
-    names = lines[0].split(",")
-    A = np.array([[float(x) for x in ln.split(",")] for ln in lines[1:]])
-    return {n: A[:, k] for k, n in enumerate(names)}
+from studies.campaign1.paths import PATH_KEYS as ORDER
 
 
 def first_below(s, level):
@@ -53,16 +38,16 @@ def oscillation(s):
     return float(np.mean(vals)) if vals else None
 
 
-def main(argv):
-    runs = Path(argv[0]) if argv else ROOT / "results" / "campaign1" / "quick"
-    out = Path(argv[1]) if len(argv) > 1 else HERE
+def write(runs, out):
+    """runs: the report's (with '_series'); one entry per path and e, as '<path>_e<e>'."""
+    out = Path(out)
     res = {}
     series = {}
-    for p in ORDER:
-        d = runs / f"{p}_e0.79"
-        if not (d / "timeseries.csv").exists():
+    for run in sorted(runs, key=lambda r: (float(r["e"]), ORDER.index(r["path"]) if r["path"] in ORDER else 99)):
+        s = run.get("_series")
+        if s is None or "ESRR" not in s:
             continue
-        s = read(d)
+        p = f"{run['path']}_e{float(run['e']):g}"
         series[p] = s
         r = {}
         for lev in (10.0, 1.0, 0.1):
@@ -108,9 +93,4 @@ def main(argv):
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=6, ncol=3)
     fig.savefig(out / "z_vs_p_all.png", dpi=100)
-    for p, r in res.items():
-        print(p, {k: (round(v, 4) if isinstance(v, float) else v) for k, v in r.items()})
-
-
-if __name__ == "__main__":
-    main(sys.argv[1:])
+    return res
