@@ -299,6 +299,10 @@ def test_registry_runs_and_skips_gracefully():
     assert res["timestep"]["campaign1_dt_s"] == pytest.approx(ts.campaign1_dt_s(), rel=1e-15)
     assert res["isostatic"]["zmin_no_sliding_no_rolling"] == pytest.approx(2.4)
     st = res["crossengine"]["status"]
-    assert st == "ok" or st.startswith("not available") or st in ("fail",) or st.startswith("error")
+    import shutil
+    if shutil.which("yade"):          # setup installs it: the quick cross-engine check must pass
+        assert st == "ok", res["crossengine"]
+    else:
+        assert st.startswith("not available"), res["crossengine"]
     with pytest.raises(ValueError, match="names"):
         registry.run_checks(["nonsense"])
