@@ -2,8 +2,9 @@
 resume after a kill, refusal of bad options, specimen selection by e. A tiny target-e
 specimen (200 particles, e = 0.79 within 0.005, studies.specimen; about 3 s) is made once
 by the session fixture and cached, with its search trials, under
-results/tmp/test_campaign1/ (git-ignored)."""
+the system temporary folder (dem_study_tests/test_campaign1/)."""
 import json
+import tempfile
 import math
 import os
 import shutil
@@ -22,7 +23,7 @@ from studies import campaign1 as c1
 from studies.specimen import SpecimenCache
 
 ROOT = Path(__file__).resolve().parents[1]
-CACHE = ROOT / "results" / "tmp" / "test_campaign1" / "specimens"
+CACHE = Path(tempfile.gettempdir()) / "dem_study_tests" / "test_campaign1" / "specimens"   # never the checkout
 N_TINY = 200
 SEED = 7
 

@@ -1,7 +1,8 @@
 """Campaign 1 in the thesis's box of six walls (issue 8: the strain paths run on it as on the
 periodic cell). A 300-particle box specimen (studies.campaign1.box, ~20 s) is made once and
-cached under results/tmp/test_campaign1_box/ (git-ignored); each path then runs one cycle."""
+cached under the system temporary folder (dem_study_tests/test_campaign1_box/); each path then runs one cycle."""
 import json
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from studies.campaign1.paths import deformation_formula
 from studies.specimen import SpecimenCache
 
 ROOT = Path(__file__).resolve().parents[1]
-CACHE = ROOT / "results" / "tmp" / "test_campaign1_box" / "specimens"
+CACHE = Path(tempfile.gettempdir()) / "dem_study_tests" / "test_campaign1_box" / "specimens"   # never the checkout
 N, SEED = 300, 3
 
 
