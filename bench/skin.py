@@ -1,4 +1,4 @@
-"""The Verlet skin against speed, pairs and memory (docs/performance.md, "Skin"):
+"""The Verlet skin against speed, pairs and memory (docs/performance_history.md, "Skin"):
 
     /usr/bin/python3 -m bench.skin [--skins 0.15,0.05,0.03] [--steps 10000] [--repeat 3] [--tiles 2,2,2]
                                    [--reorder] [--threads 1] [--json PATH]

@@ -23,7 +23,7 @@ import engine_ext as ee
 # versioned. The skin decides when the cell wraps positions, hence round-off, and a stress-servoed
 # preparation turns round-off into another specimen (K0 0.613 -> 0.593 for the quick e = 0.79
 # specimen at 0.05). Pinned, a specimen stays a function of its key alone whatever the engine's
-# default (0.05 since issue 13's memory round; docs/performance.md, "The skin").
+# default (0.05 since issue 13's memory round; docs/performance_history.md, "The skin").
 PREPARATION_SKIN_FRACTION = 0.15
 
 

@@ -42,7 +42,7 @@ constexpr long kChunk = 256;
 
 // How far ahead the gather fetches results, in entries (about eight particles), from the same
 // list size on as the pair loops (pair_loop.hpp): the gather went from 3.7 to 1.9 ms per step at
-// 64,000 particles (docs/performance.md, "Prefetching").
+// 64,000 particles (docs/performance_history.md, "Prefetching").
 constexpr int kGatherAhead = 64;
 
 // One contact at a time (energy bookkeeping on, whose sums run in pair order with everything

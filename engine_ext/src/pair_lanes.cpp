@@ -133,7 +133,7 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
 // so all of it is compiled for that target), without FMA, so the operations, and the bits, are
 // those of one contact at a time. Without AVX2 (kernel_isa "sse2", or a CPU without it) the pair
 // loop takes one contact at a time: four lanes in SSE2 pairs ran 0.96x as fast as that
-// (docs/performance.md, "Four contacts per lane group").
+// (docs/performance_history.md, "Four contacts per lane group").
 #if defined(__GNUC__) && defined(__x86_64__)
 #define EE_HAVE_LANE_KERNELS 1
 template <bool ROLLING, bool TWIST>

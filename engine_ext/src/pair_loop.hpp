@@ -14,7 +14,7 @@ namespace ee::pair_loop {
 // How far ahead the pair loops fetch particle j's data, in pairs, and from which list size on
 // (the gather's look-ahead: force_loop.cpp). Measured on the bench case: 1.12x at 16,000
 // particles (66k pairs) and 1.22x at 64,000, nothing at 8000 (33k pairs), 0.97x at 2000, where
-// everything is in cache already (docs/performance.md, "Prefetching").
+// everything is in cache already (docs/performance_history.md, "Prefetching").
 constexpr long kPairAhead = 8;
 constexpr size_t kPrefetchFromPairs = 50000;
 

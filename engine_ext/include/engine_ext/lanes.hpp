@@ -8,7 +8,7 @@
 // each lane keeps its own, and std::min/max keep their exact semantics (which operand wins a
 // tie or a NaN). Why lanes: one contact is a chain of dependent square roots and divisions
 // (about 300 cycles), so one core sat waiting on latency; four independent chains fill it
-// (docs/performance.md, "Four contacts per lane group").
+// (docs/performance_history.md, "Four contacts per lane group").
 #pragma once
 #include <cmath>
 

@@ -25,7 +25,7 @@ struct PairList {
   // The torques of the last evaluation, on i and on j, kept together (a gather entry reads
   // both). Held only while the gather sums the pairs (prepare_gather); a pair loop that adds
   // its pairs to the particles as it goes (ForceSink) needs neither them nor the gather lists,
-  // which saves 56 of a pair's 179 bytes (docs/performance.md, "Memory").
+  // which saves 56 of a pair's 179 bytes (docs/performance_history.md, "Memory").
   struct Torques {
     Vec3 on_i = Vec3::Zero(), on_j = Vec3::Zero();
   };

@@ -35,7 +35,7 @@ struct Options {
   // 1.07-1.21x at 16,000 (a campaign-1 path at most 1.05x), and 598 instead of 694 B per
   // particle; rebuilds stay < 0.3 % of a campaign-1 path (131 against 62 in 524k steps). It
   // changes when the cell wraps the positions, so round-off, not the physics; specimen
-  // preparations keep 0.15 (docs/performance.md, "The skin").
+  // preparations keep 0.15 (docs/performance_history.md, "The skin").
   double skin_fraction = 0.05;
   double max_overlap_ratio = 0.2; // s_n/d above this stops the run as unstable
   int threads = 1;

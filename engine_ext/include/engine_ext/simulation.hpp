@@ -23,7 +23,7 @@ struct EnergyTotals {
 };
 
 // Wall time spent in each phase of step() since construction (steady clock, s): where the
-// time goes, per thread count, without a profiler (docs/performance.md, "Two cores").
+// time goes, per thread count, without a profiler (docs/performance_history.md, "Two cores").
 struct PhaseTimes {
   double pairs_s = 0.0, gather_s = 0.0, walls_s = 0.0, control_s = 0.0, integrate_s = 0.0, rebuild_s = 0.0;
 };
