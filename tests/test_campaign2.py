@@ -170,3 +170,13 @@ def test_cli_refuses_bad_amplitude_in_one_line():
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2
     assert p.stderr.strip().count("\n") == 0 and "amplitude: must be in (0, 200] percent" in p.stderr
+
+
+def test_a_specimen_made_at_another_E_is_refused_unless_named(walled, tmp_path):
+    """The fixture is made at E = 1e8 Pa: a run at the thesis's 1e9 refuses it in one line naming
+    both moduli; named as the 1e8 variant (young_Pa = 1e8) it is accepted."""
+    cfg = CF.run_config("monotonic", gamma_max=0.02, specimen=walled[0], n=N, young_Pa=1e9)
+    with pytest.raises(ValueError, match=r"made at E = 1e\+08 Pa, and this run is at E = 1e\+09 Pa"):
+        run_shear(cfg, tmp_path, quiet=True, figures=False)
+    assert not (tmp_path / cfg["label"]).exists()            # refused before anything is written
+    SP.check_young(walled[0], walled[1], 1e8)                 # the named variant passes

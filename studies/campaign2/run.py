@@ -268,7 +268,7 @@ def shear_simulation(cfg, quiet=False):
     walls = cfg["boundary"] == "walls"
     if cfg["specimen"]:
         path = Path(cfg["specimen"])
-        spec, state = SP.load_specimen_file(path) if walls else SP.load_periodic_file(path)
+        spec, state = (SP.load_specimen_file if walls else SP.load_periodic_file)(path, cfg["young_Pa"])
     elif walls:
         path, spec, state = SP.walled_specimen(cfg["n_particles"], cfg["width_m"], cfg["young_Pa"], cfg["seed"],
                                                prep_mu=cfg["prep_mu"], threads=cfg["threads"], quiet=quiet)

@@ -295,10 +295,25 @@ def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACH
                             "campaign2_specimen")
 
 
-def load_specimen_file(path):
-    """(Specimen, exact state) of a --specimen FILE, checked to be a walled campaign-2 one."""
+def check_young(path, spec, young_Pa):
+    """Refuses a specimen file made at another E than the run's (one line naming both): a run at
+    the thesis's 1e9 Pa must not start from a 1e8 specimen unless it is named as that variant
+    (--young 1e8, which labels the run and its outputs)."""
+    # the engine's own record is the E the file was made at (the campaign record is its nominal E)
+    e_file = ((spec.material.get("engine") or {}).get("material") or {}).get("young_Pa") or \
+        specimen_io.canonical_material(spec.material).get("young_Pa")
+    if young_Pa is not None and e_file is not None and abs(float(e_file) / float(young_Pa) - 1) > 1e-9:
+        raise ValueError(f"specimen: {path} was made at E = {float(e_file):.3g} Pa, and this run is at E = "
+                         f"{float(young_Pa):.3g} Pa; allowed: a specimen made at the run's E, or the run named as "
+                         f"the E = {float(e_file):.3g} Pa variant (--young {float(e_file):.3g})")
+
+
+def load_specimen_file(path, young_Pa=None):
+    """(Specimen, exact state) of a --specimen FILE, checked to be a walled campaign-2 one made at
+    the run's E (check_young)."""
     spec = specimen_io.load_specimen(str(path))
     check(path, spec)
+    check_young(path, spec, young_Pa)
     return spec, S.exact_state(Path(path), spec)
 
 
@@ -336,10 +351,11 @@ def periodic_specimen(n, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, thre
     return cached.made_once(p, _usable, build, "campaign2_specimen")
 
 
-def load_periodic_file(path):
+def load_periodic_file(path, young_Pa=None):
     spec = specimen_io.load_specimen(str(path))
     prm = (spec.provenance or {}).get("parameters") or {}
     if prm.get("campaign") != 2 or spec.walls or tuple(spec.periodic) != (True, True, True):
         raise ValueError(f"specimen: {path} is not a periodic campaign-2 specimen (campaign "
                          f"{prm.get('campaign', '?')}, {len(spec.walls)} walls)")
+    check_young(path, spec, young_Pa)
     return spec, S.exact_state(Path(path), spec)
