@@ -65,6 +65,22 @@ def findings(rep):
                 mark = "agrees" if 0.75 * lo <= c <= 1.25 * hi else "disagrees"
             rows.append([f"cycles to liquefaction, {p} ({where})", f"{lo}-{hi} (e = 0.75)", _txt(c, lb), mark,
                          "agrees: within 25 % of the thesis's window"])
+        r4 = paths.get("Rayleigh_RSN4")
+        if r4 and rsn0 and r4["liquefied"] and rsn0["liquefied"]:
+            ratio = r4["cycles_to_liquefaction"] / rsn0["cycles_to_liquefaction"]
+            lo, hi = th["Rayleigh_RSN4"][0] / th["Rayleigh_RSN0"][1], th["Rayleigh_RSN4"][1] / th["Rayleigh_RSN0"][0]
+            rows.append([f"Rayleigh RSN 4 the slowest Rayleigh path: N_L(RSN 4) / N_L(RSN 0) ({where})",
+                         f"{lo:.2f}-{hi:.2f}", f"{ratio:.2f}", "agrees" if 0.75 * lo <= ratio <= 1.25 * hi else "disagrees",
+                         "agrees: within 25 % of the thesis's window"])
+        love = paths.get("Love_AR1")
+        if love and shv:
+            a, b = love.get("cycle_cube_below_1kPa"), shv.get("cycle_cube_below_1kPa")
+            if a is not None or b is not None:
+                ok = a is not None and (b is None or a < b)
+                rows.append([f"Love AR 1 before SHV, the cube's p' below 1 kPa ({where})", "60-62 against 71-73",
+                             f"{_txt(a, False) if a is not None else '> ' + format(love['cycles_run'], '.1f')} against "
+                             f"{_txt(b, False) if b is not None else '> ' + format(shv['cycles_run'], '.1f')}",
+                             "agrees" if ok else "disagrees", "agrees: Love AR 1 first"])
         rsn = [paths[p] for p in ("Rayleigh_RSN0", "Rayleigh_RSN0.25", "Rayleigh_RSN1") if p in paths]
         if rsn and shv:
             vals = [r["rnde_nominal"] for r in rsn if r["rnde_nominal"] is not None]
