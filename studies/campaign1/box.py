@@ -25,7 +25,7 @@ from studies import specimen as S
 from studies.campaign1.config import CAMPAIGN as C
 from studies.campaign1.config import layer_share
 from studies.campaign1.measures import INNER_CUBE
-from studies.specimen import cached
+from studies.specimen import first_use
 from studies.runner import Column, log
 
 BOX_PROCEDURE = "studies.campaign1.box (studies.prepare.make_specimen in a box of six cell-face walls)"
@@ -64,7 +64,7 @@ def _usable(p, n, seed):
         if len(spec.radii_m) != int(n) or (spec.provenance or {}).get("seed") != int(seed):
             return "another size or seed"
         return None
-    return cached.usable(p, "box_procedure_version", BOX_PROCEDURE_VERSION, same)
+    return first_use.usable(p, "box_procedure_version", BOX_PROCEDURE_VERSION, same)
 
 
 def box_specimen(n, seed, cache, threads=1, quiet=False):
@@ -87,7 +87,7 @@ def box_specimen(n, seed, cache, threads=1, quiet=False):
         log(f"[box specimen] saved {p}: e = {rec['e']:.4f}, K0 = {rec['K0']:.3f}, p' = {rec['p_Pa'] / 1e3:.2f} kPa "
             f"({rec['wall_time_s']:.0f} s)", quiet)
 
-    return cached.made_once(box_specimen_file(cache, n, seed), lambda p: _usable(p, n, seed), make,
+    return first_use.made_once(box_specimen_file(cache, n, seed), lambda p: _usable(p, n, seed), make,
                             "campaign1_specimen")
 
 

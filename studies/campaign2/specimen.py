@@ -28,7 +28,7 @@ from studies import specimen as S
 from studies import specimen_io
 from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
 from studies.campaign2.config import C, CUBE_M, P0_PA, STEPS_PER_CYCLE_N, material
-from studies.specimen import cached
+from studies.specimen import first_use
 
 PROCEDURE = "studies.campaign2.specimen (poured under g between two walls, K0 by the top wall's servo, g = 0)"
 PROCEDURE_VERSION = 1
@@ -269,7 +269,7 @@ def check(path, spec):
 
 
 def _usable(p):
-    return cached.usable(p, "procedure_version", PROCEDURE_VERSION)
+    return first_use.usable(p, "procedure_version", PROCEDURE_VERSION)
 
 
 def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False,
@@ -291,7 +291,7 @@ def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACH
             f"{rec['K0_cube']:.3f}, e {rec['e_global']:.4f} (cube {rec['e_cube']:.4f}), Z {rec['Z']:.2f} "
             f"({rec['wall_time_s']:.0f} s)", quiet)
 
-    return cached.made_once(specimen_file(cache, n, width_m, young_Pa, seed, prep_mu, poly, pour_young_Pa), _usable, build,
+    return first_use.made_once(specimen_file(cache, n, width_m, young_Pa, seed, prep_mu, poly, pour_young_Pa), _usable, build,
                             "campaign2_specimen")
 
 
@@ -348,7 +348,7 @@ def periodic_specimen(n, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, thre
         log(f"[campaign-2 periodic specimen] saved {p}: e {rec['e']:.4f}, K0 {rec['K0']:.3f} "
             f"({rec['wall_time_s']:.0f} s)", quiet)
 
-    return cached.made_once(p, _usable, build, "campaign2_specimen")
+    return first_use.made_once(p, _usable, build, "campaign2_specimen")
 
 
 def load_periodic_file(path, young_Pa=None):
