@@ -105,3 +105,16 @@ def test_checkpoint_of_another_specimen_is_refused(tiny):
         cyclic.load_branch_point(bp["file"], cfg, "0" * 16)
     with pytest.raises(ValueError, match=r"^branch: 'liq' needs a liquefied specimen"):
         C3.branch_config(cfg, "liq", cycle_of_liquefaction=None, cycles_run=1)
+
+
+def test_pour_stiffness_is_a_named_option():
+    """--pour-young 1e9 makes the quick campaign pour at the thesis's E (the state-matched specimens
+    of studies.campaign3.state_search), names it in the label, and is range-checked."""
+    from studies.campaign3 import config as C3
+    c = C3.campaign_config("mono", "quick", prep_mu=0.5, pour_young_Pa=1e9)
+    assert c["prep_young_Pa"] == 1e9 and c["label"] == "mono_prepmu0.5_pourE1e+09"
+    assert not any("poured at" in n for n in c["notes"])
+    d = C3.campaign_config("mono", "quick")
+    assert d["prep_young_Pa"] == 1e8 and d["label"] == "mono" and any("poured at E = 1e+08" in n for n in d["notes"])
+    with pytest.raises(ValueError, match="pour_young"):
+        C3.campaign_config("mono", "quick", pour_young_Pa=1.0)

@@ -42,6 +42,9 @@ def build_parser():
     ap.add_argument("--young", type=float, default=None, help="particle E (Pa) of the shear (default 1e9)")
     ap.add_argument("--prep-mu", type=float, default=None, help="sliding friction during the pour and K0 "
                     "(default the study's 0.5)")
+    ap.add_argument("--pour-young", type=float, default=None, help="particle E (Pa) during the pour (default quick "
+                    "1e8, reference 1e9; 1e9 is the thesis's, and the state-matched specimens' of "
+                    "studies.campaign3.state_search)")
     ap.add_argument("--n", type=int, default=None, help="monodisperse-equivalent particle count (default the mode's)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
@@ -83,7 +86,8 @@ def configs_of(a):
     if a.target is not None and not a.target > 0:
         raise ValueError(f"target: sigma'_v must be > 0 kPa (compression-positive), found {a.target!r}")
     ccfg = C3.campaign_config(a.specimen, a.mode, seed=a.seed, threads=a.threads, frequency_hz=a.frequency,
-                              max_cycles=a.max_cycles, prep_mu=a.prep_mu, young_Pa=a.young, n=a.n)
+                              max_cycles=a.max_cycles, prep_mu=a.prep_mu, young_Pa=a.young, n=a.n,
+                              pour_young_Pa=a.pour_young)
     C3.branch_config(ccfg, 1, rate_per_s=a.rate, target_kPa=a.target)
     return [ccfg]
 

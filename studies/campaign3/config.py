@@ -62,7 +62,7 @@ def n_poly(n_mono):
 
 
 def campaign_config(specimen="mono", mode="quick", seed=0, threads=1, frequency_hz=None, max_cycles=None,
-                    prep_mu=None, young_Pa=None, n=None):
+                    prep_mu=None, young_Pa=None, n=None, pour_young_Pa=None):
     """The validated configuration of one specimen's campaign (the cyclic stage and what every
     branch shares); ValueError naming the parameter and the allowed range otherwise."""
     if specimen not in SPECIMENS:
@@ -83,14 +83,15 @@ def campaign_config(specimen="mono", mode="quick", seed=0, threads=1, frequency_
     notes = []
     if abs(f / THESIS_FREQUENCY_HZ - 1) > 1e-12:
         notes.append(f"cyclic shear at {f:g} Hz, not the thesis's {THESIS_FREQUENCY_HZ:g} Hz")
-    if m["prep_young_Pa"] != E:
-        notes.append(f"specimen poured at E = {m['prep_young_Pa']:.3g} Pa and K0-consolidated at E = {E:.3g} Pa")
+    pour_E = m["prep_young_Pa"] if pour_young_Pa is None else number("pour_young", pour_young_Pa, 1e6, 1e11, unit="Pa")
+    if pour_E < E:
+        notes.append(f"specimen poured at E = {pour_E:.3g} Pa and K0-consolidated at E = {E:.3g} Pa")
     if abs(E / C.young_Pa - 1) > 1e-12:
         notes.append(f"E = {E:.3g} Pa, not the thesis's {C.young_Pa:.3g} Pa")
     if prep_mu is not None:
         notes.append(f"prepared with sliding friction {prep_mu:g} during the pour and K0 (thesis: {C.mu:g})")
     cfg = dict(campaign=3, specimen=specimen, mode=mode, seed=seed, threads=threads, frequency_hz=f, amplitude=AMPLITUDE,
-               max_cycles=cyc, young_Pa=E, prep_young_Pa=min(m["prep_young_Pa"], E), prep_mu=prep_mu,
+               max_cycles=cyc, young_Pa=E, prep_young_Pa=min(pour_E, E), prep_mu=prep_mu,
                n_mono=n_mono, n_particles=n_mono if specimen == "mono" else n_poly(n_mono),
                width_m=m["width_m"] * (n_mono / m["n_mono"]) ** (1 / 3), liquefaction_sv_kPa=LIQUEFACTION_SV_KPA,
                outputs_per_cycle=OUTPUTS_PER_CYCLE, notes=notes,
@@ -105,6 +106,8 @@ def campaign_label(cfg):
     s += f"_E{cfg['young_Pa']:.3g}" if cfg["young_Pa"] != MODE[cfg["mode"]]["young_Pa"] else ""
     s += f"_n{cfg['n_mono']}" if cfg["n_mono"] != MODE[cfg["mode"]]["n_mono"] else ""
     s += f"_prepmu{cfg['prep_mu']:g}" if cfg["prep_mu"] is not None else ""
+    s += f"_pourE{cfg['prep_young_Pa']:.3g}" if cfg["prep_young_Pa"] != min(MODE[cfg["mode"]]["prep_young_Pa"],
+                                                                          cfg["young_Pa"]) else ""
     s += f"_s{cfg['seed']}" if cfg["seed"] else ""
     return s + ("_ref" if cfg["mode"] == "reference" else "")
 
