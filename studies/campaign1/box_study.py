@@ -113,7 +113,7 @@ def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None):
     the periodic twins' table (the same paths at the box cube's e; SHV and RSN 0 at reference
     size). A run's e is the box's own e (whole box, 3 decimals) or the twin's."""
     mode = "quick" if size == "quick" else "reference"
-    max_wall = max_wall or (3000 if size == "quick" else 36000)
+    max_wall = max_wall or (7200 if size == "quick" else 36000)   # quick: 100 cycles of SH, two jobs sharing the cores
     root = f"results/campaign1_box/runs/{size}"
     rows_box, rows_per = [], []
     paths = PATHS if size == "quick" else list(REFERENCE_PATHS)
