@@ -90,7 +90,7 @@ def findings(rep):
                 mark = "agrees" if v < 0.5 else ("not testable" if upper else "disagrees")
                 rows.append([f"RNDE of Rayleigh RSN <= 1, nominal ({where})", "< 0.5",
                              f"{'<= ' if upper else ''}{v:.2f}", mark,
-                             "an upper bound above 0.5 (SHV not liquefied) cannot decide"])
+                             "agrees below 0.5; an upper bound above it (SHV not liquefied) is not testable"])
     return rows
 
 
