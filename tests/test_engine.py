@@ -456,3 +456,18 @@ def test_phase_times_add_up_to_no_more_than_the_run(dense500):
     assert set(t) == {"pairs", "gather", "walls", "control", "integrate", "rebuild"}
     assert all(v >= 0.0 for v in t.values()) and t["pairs"] > 0.0 and t["walls"] == 0.0
     assert sum(t.values()) <= wall
+
+
+def test_threads_beyond_the_cores_are_accepted_with_one_warning():
+    """More threads than cores: accepted (same motion), one warning per count, none within the cores."""
+    import os
+    import warnings
+    cores = len(os.sched_getaffinity(0))
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        o = ee.options(threads=cores + 3)
+        ee.options(threads=cores + 3)
+        ee.options(threads=1)
+    assert o.threads == cores + 3
+    msgs = [str(x.message) for x in w if "exceeds" in str(x.message)]
+    assert len(msgs) == 1 and f"threads = {cores + 3}" in msgs[0] and "accepted" in msgs[0]

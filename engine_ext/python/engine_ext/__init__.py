@@ -42,8 +42,22 @@ def material(**kwargs) -> Material:
     return m
 
 
+_WARNED_THREADS = set()
+
+
 def options(**kwargs) -> Options:
-    return _fill(Options(), _OPTION_KEYS, kwargs, "options")
+    """Options(...) from keywords. More threads than this machine's cores are accepted, with one
+    warning per count: the results are the same bit for bit, only slower (docs/performance.md)."""
+    o = _fill(Options(), _OPTION_KEYS, kwargs, "options")
+    import os
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if o.threads > cores and o.threads not in _WARNED_THREADS:
+        import warnings
+        _WARNED_THREADS.add(o.threads)
+        warnings.warn(f"options: threads = {o.threads} exceeds the {cores} cores this process may use; accepted "
+                      "(the motion is the same bit for bit), but the threads will share cores and run slower",
+                      stacklevel=2)
+    return o
 
 
 def _wall_law(w, young_Pa, mu, mu_rolling, no_slip, no_roll, area_m2):
