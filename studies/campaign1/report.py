@@ -223,8 +223,10 @@ def findings(runs):
                  status(None if not d else all(a >= 1e-2 for _, _, a, _ in d))))
 
     # 10. every path outlives the 10-cycle ramp (Fig. 4.21: RSN 0, RSN 1 and SHV in the 11th cycle)
-    done = [s for s in runs if s.get("liquefied") or s.get("stop_reason") == "max_cycles"]
-    ramp = max([float((s.get("parameters") or {}).get("ramp_cycles", 10.0)) for s in done] or [10.0])
+    ramp = max([float((s.get("parameters") or {}).get("ramp_cycles", 10.0)) for s in runs] or [10.0])
+    # a run decides it once it liquefied, or ran past the ramp's next cycle without liquefying
+    done = [s for s in runs if s.get("liquefied") or (s.get("stop_reason") == "max_cycles" and
+                                                      float(s.get("cycles_run") or 0.0) > ramp + 1.0)]
     early = [s for s in done if s.get("liquefied") and s["cycles_to_liquefaction"] <= ramp + 1.0]
     rows.append(("Every path outlives the amplitude ramp", f"yes: still standing in the {int(ramp) + 1}th cycle",
                  (f"{len(done) - len(early)} of {len(done)} runs pass cycle {ramp + 1:g}; liquefied by then: " +
