@@ -116,6 +116,7 @@ def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None):
     max_wall = max_wall or (7200 if size == "quick" else 36000)   # quick: 100 cycles of SH, two jobs sharing the cores
     root = f"results/campaign1_box/runs/{size}"
     freq = 240     # the quick rate at both sizes: the rate study ruled rate out (issue 27)
+    dt_out = 0 if size == "quick" else repr(1.0 / (freq * 48))   # reference: quick's 48 outputs a cycle, not every 2 ms
     rows_box, rows_per = [], []
     paths = PATHS if size == "quick" else list(REFERENCE_PATHS)
     for label, spec in box_specimens(size, cache).items():
@@ -125,12 +126,12 @@ def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None):
         e = round(e_box(size, label, cache), 3)
         for key in paths:
             rows_box.append(f"{key}_{label}_box  '{key}'  {e:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  "
-                            f"'{rel}'  '{root}_six_walls'  0  1")
+                            f"'{rel}'  '{root}_six_walls'  0  {dt_out}  1")
         em = matched_e(size, label, cache)
         for key in (paths if size == "quick" else ("SHV", "Rayleigh_RSN0")):
             rows_per.append(f"{key}_{label}_per  '{key}'  {em:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  ''  "
-                            f"'{root}_periodic'  1  1")
-    head = "description  path  e  mode  cycles  frequency  max_wall  e_basis  specimen  out  energy  !THREADS"
+                            f"'{root}_periodic'  1  {dt_out}  1")
+    head = "description  path  e  mode  cycles  frequency  max_wall  e_basis  specimen  out  energy  output_interval  !THREADS"
     written = []
     for tag, rows, what in (("", rows_box, "the paths in the box of six walls"),
                             ("_periodic", rows_per, "the periodic twins at the box cube's e")):

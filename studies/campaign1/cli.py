@@ -137,7 +137,7 @@ configs_of = configs_from_args    # the name every study CLI gives it (studies.s
 # the columns a yade-batch table may give, with their defaults (0 or '' keeps the mode's default)
 TABLE_DEFAULTS = dict(path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0, out="", seed=SPECIMEN_SEED, threads=1,
                       n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="",
-                      preparation="k0_search", e_basis="", energy=0)
+                      preparation="k0_search", e_basis="", energy=0, output_interval=0.0)
 
 
 def _yade_table_argv():
@@ -156,7 +156,8 @@ def table_argv(table):
                                  ("frequency", "--frequency", float), ("out", "--out", str), ("n", "--n", int),
                                  ("max_wall", "--max-wall", float), ("cache", "--cache", str),
                                  ("specimen", "--specimen", str), ("boundary", "--boundary", str),
-                                 ("preparation", "--preparation", str), ("e_basis", "--e-basis", str)):
+                                 ("preparation", "--preparation", str), ("e_basis", "--e-basis", str),
+                                 ("output_interval", "--output-interval", float)):
         value = getattr(table, column)
         if value:
             argv += [option, repr(float(value)) if kind is float else str(kind(value))]
