@@ -36,7 +36,7 @@ CAMPAIGNS: Tuple[Campaign, ...] = (
              "yade -n -x studies/large_strain.py --report", "results/campaign2/quick",
              description="undrained simple shear to 100 % strain (thesis ch. 5)"),
     Campaign("campaign3", {"reconsolidation.py": None}, "studies.campaign3.cli",
-             "yade -n -x studies/reconsolidation.py --summary", "results/campaign3/quick",
+             "yade -n -x studies/reconsolidation.py --report", "results/campaign3/quick",
              description="reconsolidation after cyclic shear (thesis ch. 6)"),
     Campaign("repose", {"angle_of_repose.py": None}, "studies.repose.cli",
              "yade -n -x studies/angle_of_repose.py --report", "results/angle_of_repose/quick",

@@ -41,3 +41,12 @@ def test_slurm_checks_a_row_through_the_registry():
     else:
         raise AssertionError("an unknown column was accepted")
     assert slurm.check_row("demo.py", row) is None
+
+
+def test_every_campaign_has_a_report_option():
+    """Each registered report command is its entry script's own --report, and each command line
+    parses it (campaign 3's --summary is the same switch)."""
+    for c in campaigns.CAMPAIGNS:
+        assert "--report" in c.report and any(s in c.report for s in c.scripts), c
+    from studies.campaign3 import cli as c3
+    assert c3.build_parser().parse_args(["--report"]).summary is True

@@ -49,7 +49,8 @@ def build_parser():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--out", default=None, help="output root: OUT/<specimen label>/ (default results/campaign3/<mode>)")
-    ap.add_argument("--summary", action="store_true", help="only (re)write the campaign summary of the branches run")
+    ap.add_argument("--summary", "--report", dest="summary", action="store_true",
+                    help="only (re)write the campaign's report (summary.json, README.md, report.html) of the branches run")
     runner.add_run_options(ap)
     return ap
 
