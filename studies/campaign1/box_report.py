@@ -40,8 +40,7 @@ THESIS_CYCLES_E075 = {"Rayleigh_RSN0": (12, 14), "Rayleigh_RSN0.25": (12, 14), "
                       "SHH": (76, 78), "SHV": (71, 73)}
 
 
-def read_series(path):
-    return read_columns(path)
+read_series = read_columns      # the runner's one reader of its time series
 
 
 def _tensor(c, prefix, suffix):
