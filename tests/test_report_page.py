@@ -28,7 +28,8 @@ def _figure(path):
 
 def _browser(page, tmp_path, *args):
     assert CHROMIUM, "chromium is missing: bash scripts/setup.sh installs it"
-    r = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run", "--disable-dev-shm-usage",
+    r = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                        "--disable-dev-shm-usage",
                         f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=5000", *args,
                         page.as_uri()], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr[-2000:]
