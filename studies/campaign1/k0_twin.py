@@ -19,15 +19,13 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from engine_ext.atomic_io import atomic_write_text
 
 from studies import specimen as S
 from studies.campaign1 import box_study
 from studies.campaign1.config import CAMPAIGN as C
 from studies.runner import log
-from studies.specimen.procedure import DEFAULT_PROCEDURE, void_ratio
+from studies.specimen.procedure import DEFAULT_PROCEDURE, stress_summary, void_ratio
 
 PROCEDURE = "studies.campaign1.k0_twin (periodic twin, then sigma_z and p' servos in turn to the box cube's K0)"
 TOLERANCE = 0.01          # relative, on sigma_z and on p' after a round
@@ -35,9 +33,8 @@ MAX_ROUNDS = 12
 
 
 def stress_state(sim) -> dict:
-    s = np.asarray(sim.stress_Pa())
-    return dict(p_kPa=float(np.trace(s)) / 3e3, sigma_z_kPa=float(s[2, 2]) / 1e3,
-                K0=float((s[0, 0] + s[1, 1]) / (2.0 * s[2, 2])), e=float(void_ratio(sim)))
+    st = stress_summary(sim)
+    return dict(p_kPa=st["p_Pa"] / 1e3, sigma_z_kPa=st["sigma_z_Pa"] / 1e3, K0=st["K0"], e=float(void_ratio(sim)))
 
 
 def match_k0(sim, K0_target: float, p_target_Pa: float = 1e5, tolerance: float = TOLERANCE,
@@ -51,7 +48,7 @@ def match_k0(sim, K0_target: float, p_target_Pa: float = 1e5, tolerance: float =
     o = sim.options
     o.local_damping = DEFAULT_PROCEDURE.local_damping    # as in the K0 hold of the twin's own preparation
     sim.options = o
-    rounds = []
+    rounds, converged = [], False
     for k in range(max_rounds):
         for target, axes, mean in ((sz_target, (False, False, True), False), (p_target_Pa, (True, True, False), True)):
             consolidate(sim, target, axes=axes, on_mean_stress=mean, max_strain_rate_per_s=rate,
@@ -60,25 +57,21 @@ def match_k0(sim, K0_target: float, p_target_Pa: float = 1e5, tolerance: float =
         rounds.append(dict(st, steps=int(sim.step_count)))
         log(f"[K0 twin] round {k}: p' = {st['p_kPa']:.2f} kPa, sigma_z = {st['sigma_z_kPa']:.2f} kPa "
             f"(target {sz_target / 1e3:.2f}), K0 = {st['K0']:.3f}, e = {st['e']:.4f}", quiet)
-        if abs(st["sigma_z_kPa"] * 1e3 / sz_target - 1) < tolerance and abs(st["p_kPa"] * 1e3 / p_target_Pa - 1) < tolerance:
+        converged = (abs(st["sigma_z_kPa"] * 1e3 / sz_target - 1) < tolerance and
+                     abs(st["p_kPa"] * 1e3 / p_target_Pa - 1) < tolerance)
+        if converged:
             break
     o = sim.options
     o.local_damping = 0.0
     sim.options = o
-    return dict(rounds=rounds, converged=len(rounds) < max_rounds or
-                abs(rounds[-1]["sigma_z_kPa"] * 1e3 / sz_target - 1) < tolerance)
-
-
-def twin_path(size: str, label: str, cache=None) -> Path:
-    src, _, _ = box_study.periodic_twin(size, label, cache)
-    return Path(src).with_name(Path(src).stem + "_K0match.npz")
+    return dict(rounds=rounds, converged=converged)
 
 
 def make(size: str = "quick", label: str = "e0.79", cache=None, quiet: bool = False) -> Path:
     rep = box_study.box_report(size, label, cache)
     K0_cube, e_cube = float(rep["regions"]["cube"]["K0"]), float(rep["regions"]["cube"]["e"])
-    src, _, _ = box_study.periodic_twin(size, label, cache)
-    out = twin_path(size, label, cache)
+    src, _, _ = box_study.periodic_twin(size, label, cache)     # checked (or made) once
+    out = Path(src).with_name(Path(src).stem + "_K0match.npz")
     t0 = time.perf_counter()
     sim = S.load_simulation(src, threads=1)
     sim.material = C.material()

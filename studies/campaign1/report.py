@@ -20,11 +20,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from studies import report_page as R
 from studies.campaign1 import report_extra
 from studies.campaign1.measures import collapse_index
 from studies.campaign1.outputs import rnde_group, rnde_of
@@ -366,7 +368,6 @@ def report(roots, out):
 def write_page(out, runs, rows, roots):
     """out/report.html: what was run, the runs, the findings (thesis beside run, marked), the
     figures and the runs' folders (studies.report_page)."""
-    from studies import report_page as R
     modes = sorted({(s.get("mode"), s.get("frequency_hz"), s.get("n_particles")) for s in runs}, key=str)
     b = [R.para("Liquefaction under SH-, Love- and Rayleigh-wave strain paths (thesis ch. 4). Stresses "
                 "compression-positive; RNDE = NDE at initial liquefaction / NDE of SHV at the same e."),
@@ -385,13 +386,7 @@ def write_page(out, runs, rows, roots):
     b += [R.figure(out / f, f) for f in ("rnde.png", "eqv_at_liquefaction.png", "esrr_vs_eqv_all.png",
                                          "p_vs_cycle_all.png", "z_vs_p_all.png")
           if (out / f).is_file()]
-    rel = []
-    for s in runs:
-        try:
-            rel.append((s["label"] if "label" in s else s["path"], str(Path(s["_dir"]).resolve().relative_to(
-                out.resolve())) + "/README.md"))
-        except ValueError:
-            rel.append((s.get("label", s["path"]), str(Path(s["_dir"]).resolve() / "README.md")))
+    rel = [(s.get("label", s["path"]), os.path.relpath(Path(s["_dir"]) / "README.md", out)) for s in runs]
     b += [R.heading("The runs' folders"), R.links(rel)]
     return R.write(out / "report.html", "Campaign 1: SH, Love and Rayleigh wave strain paths", b)
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from engine_ext import atomic_io
+from studies import report_page as R
 from studies.campaign2.config import FREQUENCY_STUDY_HZ
 from studies.campaign2.outputs import phase_transformation
 
@@ -357,7 +358,6 @@ def comparison_figure(out, runs, prep):
 def write_page(out, runs, allF):
     """out/report.html: the runs, the specimens, the findings per preparation (thesis beside
     run, marked), the figures and the runs' folders, on one page (studies.report_page)."""
-    from studies import report_page as R
     b = [R.para("Undrained simple shear of a walled specimen to 100 % strain (thesis ch. 5). Compression-positive; "
                 "gamma > 0 when the bottom wall moves +x; tau = sigma_zx of the measurement cube."),
          R.heading("What was run"),

@@ -5,6 +5,9 @@ physics (contact law, cell kinematics, neighbour search, integration, controller
 measures); this package only builds objects from keywords and bridges to YADE
 (engine_ext.yade_bridge). Outputs are SI and compression-positive.
 """
+import os
+import warnings
+
 from ._core import (  # noqa: F401
     InputError, InstabilityError, Material, Options, Simulation, StrainComponent, Wall, WallShape,
     StrainPath, StressServo, carry_into_frame, damping_ratio_from_restitution,
@@ -49,10 +52,8 @@ def options(**kwargs) -> Options:
     """Options(...) from keywords. More threads than this machine's cores are accepted, with one
     warning per count: the results are the same bit for bit, only slower (docs/performance.md)."""
     o = _fill(Options(), _OPTION_KEYS, kwargs, "options")
-    import os
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     if o.threads > cores and o.threads not in _WARNED_THREADS:
-        import warnings
         _WARNED_THREADS.add(o.threads)
         warnings.warn(f"options: threads = {o.threads} exceeds the {cores} cores this process may use; accepted "
                       "(the motion is the same bit for bit), but the threads will share cores and run slower",
