@@ -21,7 +21,7 @@ from studies.campaign2 import specimen as SP
 from studies.campaign2.run import run_shear
 
 ROOT = Path(__file__).resolve().parents[1]
-N = 300
+N = 300          # tiny specimens at the named E = 1e8 variant (young_Pa=1e8): sqrt(10) x fewer steps
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def test_the_walled_specimen_is_at_p0_in_its_cube(walled):
 
 
 def test_walled_monotonic_shear_constant_volume_energy_and_no_slip(walled, tmp_path):
-    cfg = CF.run_config("monotonic", gamma_max=0.03, specimen=walled[0], n=N)
+    cfg = CF.run_config("monotonic", gamma_max=0.03, specimen=walled[0], n=N, young_Pa=1e8)
     s = run_shear(cfg, tmp_path, quiet=True, figures=False)
     R = _rows(tmp_path / cfg["label"])
     C = M.COL
@@ -112,7 +112,7 @@ def test_walled_monotonic_shear_constant_volume_energy_and_no_slip(walled, tmp_p
 
 
 def test_killed_cyclic_run_resumes_bitwise(walled, tmp_path):
-    cfg = CF.run_config("cyclic", amplitude=0.01, cycles=1.0, specimen=walled[0], n=N)
+    cfg = CF.run_config("cyclic", amplitude=0.01, cycles=1.0, specimen=walled[0], n=N, young_Pa=1e8)
     run_shear(cfg, tmp_path / "a", quiet=True, figures=False)
     cut = dict(cfg, max_wall_s=0.5)
     s = run_shear(cut, tmp_path / "b", quiet=True, figures=False)
@@ -125,7 +125,7 @@ def test_killed_cyclic_run_resumes_bitwise(walled, tmp_path):
 
 
 def test_periodic_variant_shears_the_same_way(periodic, tmp_path):
-    cfg = CF.run_config("monotonic", gamma_max=0.02, boundary="periodic", specimen=periodic, n=N)
+    cfg = CF.run_config("monotonic", gamma_max=0.02, boundary="periodic", specimen=periodic, n=N, young_Pa=1e8)
     s = run_shear(cfg, tmp_path, quiet=True, figures=False)
     R = _rows(tmp_path / cfg["label"])
     assert s["volume_rel_change"] < 1e-12
@@ -155,7 +155,7 @@ def test_shear_band_detector():
 
 
 def test_report_marks_every_finding(walled, tmp_path):
-    cfg = CF.run_config("monotonic", gamma_max=0.02, specimen=walled[0], n=N)
+    cfg = CF.run_config("monotonic", gamma_max=0.02, specimen=walled[0], n=N, young_Pa=1e8)
     run_shear(cfg, tmp_path, quiet=True, figures=True)
     out = report.write_report(tmp_path, quiet=True)
     assert out["runs"] == 1 and len(out["findings"]) > 10

@@ -104,7 +104,7 @@ def test_campaign2_page_from_its_committed_runs(tmp_path):
     import shutil as sh
     from studies import REPO_ROOT
     from studies.campaign2 import report
-    src = REPO_ROOT / "results" / "campaign2" / "quick"
+    src = REPO_ROOT / "results" / "campaign2" / "quick_E1e8"
     for s in src.glob("*/summary.json"):
         d = tmp_path / "c2" / s.parent.name
         d.mkdir(parents=True)

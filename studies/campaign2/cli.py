@@ -26,8 +26,8 @@ def build_parser():
     ap.set_defaults(programme="monotonic")
     m = ap.add_mutually_exclusive_group()
     m.add_argument("--quick", dest="mode", action="store_const", const="quick",
-                   help="2000 particles, 16 mm section, E = 1e8 Pa, rates raised up to half the inertial limit "
-                        "(default)")
+                   help="2000 particles, 16 mm section, the thesis's E = 1e9 Pa, rates raised up to half the "
+                        "inertial limit (default)")
     m.add_argument("--reference", dest="mode", action="store_const", const="reference",
                    help="10,000 particles, 30 mm section, the thesis's E and rates (batch runs)")
     ap.set_defaults(mode="quick")
@@ -46,8 +46,8 @@ def build_parser():
     ap.add_argument("--cycles", type=float, default=None, help="cycles to run (default: quick 10 below 50 %%, "
                     "3 at 50 %% and above; reference 20 and 10); a run also stops at complete liquefaction")
     ap.add_argument("--n", type=int, default=None, help="particles (default: the mode's)")
-    ap.add_argument("--young", type=float, default=None, help="particle E in Pa (walls 100x); default quick 1e8, "
-                    "reference 1e9")
+    ap.add_argument("--young", type=float, default=None, help="particle E in Pa (walls 100x); default the thesis's 1e9 "
+                    "(1e8: the earlier quick campaign's named variant, labelled _E1e+08)")
     ap.add_argument("--prep-mu", type=float, default=None, help="the particles' sliding friction during the "
                     "pour and K0 consolidation, in [0, 2] (default: the study's 0.5, as the thesis); a preparation "
                     "experiment: lower gives a denser specimen")

@@ -10,9 +10,10 @@ Specimen size (the thesis gives none): the measurement cube is 20 mm (11.1 d) at
   E = 1e9 Pa: the cube sits 5 mm off the periodic edges and 18 mm from each wall;
 - quick: 2000 particles in a 16 x 16 mm section, height about 40 mm (22 d): the measurement
   region is the whole periodic section over the middle 20 mm of the height (10 mm, 5.5 d, from
-  each wall); and E = 1e8 Pa (walls 1e10 Pa), campaign 1's stiffness at the same p'0, which
-  makes the Eq. 3.23 step sqrt(10) x longer. Both scalings are stated in every output; the
-  reference mode and `--young` measure what they do.
+  each wall), at the thesis's E = 1e9 Pa (walls 1e11 Pa). The size scaling is stated in every
+  output; the reference mode measures what it does. E = 1e8 Pa (`--young 1e8`, labelled
+  `_E1e+08`) is the named variant the earlier quick campaign ran (results/campaign2/quick_E1e8/):
+  its Eq. 3.23 step is sqrt(10) x longer and its overlaps sqrt(10) x deeper at the same p'.
 
 Rate: the thesis's limit is I < 2.5e-3 at the phase-transformation stress (Eq. 3.32), about
 8.5 1/s at 100 kPa. A run whose peak shear rate breaks it at p'0 is refused, naming the
@@ -44,7 +45,7 @@ CUBE_M = 20e-3
 N_LAYERS = 20
 MODES = ("quick", "reference")
 BOUNDARIES = ("walls", "periodic")
-SIZES = {"quick": dict(n_particles=2000, width_m=16e-3, young_Pa=1e8),
+SIZES = {"quick": dict(n_particles=2000, width_m=16e-3, young_Pa=C.young_Pa),
          "reference": dict(n_particles=10000, width_m=30e-3, young_Pa=C.young_Pa)}
 # cycles per run (the thesis states none): until complete liquefaction or this many
 CYCLES = {"quick": {"small": 10, "large": 3}, "reference": {"small": 20, "large": 10}}

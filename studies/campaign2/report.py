@@ -363,8 +363,8 @@ def write_page(out, runs, allF):
          R.heading("What was run"),
          R.commands("yade-batch -j 2 studies/tables/large_strain.table studies/large_strain.py",
                     f"yade -n -x studies/large_strain.py --report --out {out}"),
-         R.para(f"{len(runs)} runs; the quick mode's scaling (2000 spheres in a 16 mm section, E = 1e8 Pa) is stated "
-                "in each run's README."),
+         R.para(f"{len(runs)} runs at E = {', '.join(sorted({format(r['config']['young_Pa'], '.3g') for r in runs}))} "
+                "Pa; the quick mode's scaling (2000 spheres in a 16 mm section) is stated in each run's README."),
          R.heading("Specimens"), R.md_table(specimen_lines(runs)),
          R.heading("Runs"),
          R.table(["run", "programme", "A", "f (Hz)", "stop", "tau peak (kPa)", "liquefied", "cycles to liq.", "wall (s)"],

@@ -37,6 +37,7 @@ BOTTOM, TOP = 0, 1                        # wall indices
 LATTICE_XY, LATTICE_Z, JITTER = 1.1, 1.1, 0.02    # x d: the jittered neighbours stay 1.06 d apart
 POLY_FRACTION = 0.3                       # the polydisperse loose column's solid fraction
 REST_FRACTION = 1e-4
+INLET_DROP_RANGE_M = (0.0, 0.2)           # up to 2 m/s at landing: the overlap at impact stays < 1 % of d at E = 1e9
 P_TOLERANCE = 0.01                        # |p'_cube / 100 kPa - 1|
 SERVO = dict(max_speed_m_per_s=0.02, relaxation_steps=1000.0, stress_tolerance=3e-3, unbalanced_tolerance=0.01,
              hold_steps=300)
@@ -147,13 +148,17 @@ def _servo(sim, target_Pa, max_s):
     return reason == "servo_converged", done
 
 
-def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False, diameters_m=None, pour_young_Pa=None):
+def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False, diameters_m=None, pour_young_Pa=None,
+         inlet_drop_m=None):
     """(sim, record): the consolidated walled specimen (see the module's text). prep_mu: the
     particles' sliding friction during the pour and K0 (default: the study's 0.5, as the thesis);
     the study's is restored before g is set to 0. diameters_m: a polydisperse specimen's sizes
     (placed by poly_cloud); default n spheres of d = 1.8 mm on the jittered lattice.
     pour_young_Pa: pour at this softer E (and its longer step), then K0 at young_Pa (the pour's
-    stresses are a few hundred Pa, where E hardly matters, and it is most of the steps)."""
+    stresses are a few hundred Pa, where E hardly matters, and it is most of the steps).
+    inlet_drop_m: the inlet's height h above the bed, given as the speed sqrt(2 g h) that a grain
+    reaches falling h from rest: every grain of the loose column starts at it, downwards (the
+    column's own collapse adds to it as before); default: the column at rest."""
     d, t_start = C.diameter_m, time.perf_counter()
     if diameters_m is None:
         x = lattice(n, width_m, d, seed)
@@ -173,6 +178,10 @@ def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False, diame
                         walls=walls, periodic=(True, True, False), steps_per_cycle_N=STEPS_PER_CYCLE_N)
     rec = dict(n_particles=n, width_m=width_m, seed=seed, young_Pa=young_Pa, wall_young_Pa=Ew, loose_top_m=top0,
                dt_s=float(sim.dt_s))
+    if inlet_drop_m is not None:
+        v0 = math.sqrt(2.0 * G_M_PER_S2 * check_inlet_drop(inlet_drop_m))
+        sim.velocities_m_per_s = np.tile((0.0, 0.0, -v0), (len(r), 1))
+        rec.update(inlet_drop_m=float(inlet_drop_m), landing_speed_m_per_s=v0)
     t0 = math.sqrt(d / G_M_PER_S2)
     fall = math.sqrt(2 * top0 / G_M_PER_S2)
     rec["pour"] = _run_until_rest(sim, 2 * t0, max_s=fall + 400 * t0, min_s=fall)
@@ -203,6 +212,14 @@ def make(n, width_m, seed, young_Pa, prep_mu=None, threads=1, quiet=False, diame
     rec.update(summary(sim))
     rec["wall_time_s"] = time.perf_counter() - t_start
     return sim, rec
+
+
+def check_inlet_drop(h_m):
+    """The inlet's height above the bed, in INLET_DROP_RANGE_M (one line naming the range)."""
+    lo, hi = INLET_DROP_RANGE_M
+    if not (isinstance(h_m, (int, float)) and math.isfinite(h_m) and lo <= h_m <= hi):
+        raise ValueError(f"inlet_drop_m = {h_m!r}: the inlet's height above the bed must be in [{lo:g}, {hi:g}] m")
+    return float(h_m)
 
 
 def _k0_passes(sim, target, t_start, quiet):
@@ -238,9 +255,10 @@ def summary(sim):
                 mean_overlap_ratio=float(cs["mean_overlap_ratio"]))
 
 
-def specimen_file(cache, n, width_m, young_Pa, seed, prep_mu=None, poly=False, pour_young_Pa=None):
+def specimen_file(cache, n, width_m, young_Pa, seed, prep_mu=None, poly=False, pour_young_Pa=None, inlet_drop_m=None):
     mu = "" if prep_mu is None else f"_prepmu{prep_mu:g}"
     mu += "" if pour_young_Pa is None else f"_pourE{pour_young_Pa:.3g}"
+    mu += "" if inlet_drop_m is None else f"_drop{inlet_drop_m * 1e3:g}mm"
     return Path(cache) / (f"c2walls{'_poly' if poly else ''}_n{int(n)}_w{width_m * 1e3:.4g}mm_E{young_Pa:.3g}{mu}"
                           f"_s{int(seed)}.npz")
 
@@ -273,16 +291,18 @@ def _usable(p):
 
 
 def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False,
-                    poly=False, pour_young_Pa=None):
+                    poly=False, pour_young_Pa=None, inlet_drop_m=None):
     """(path, Specimen, exact engine state), made on first use; poly: the polydisperse grading of
-    campaign 3 (poly_diameters); pour_young_Pa: see make."""
+    campaign 3 (poly_diameters); pour_young_Pa, inlet_drop_m: see make."""
+    if inlet_drop_m is not None:
+        check_inlet_drop(inlet_drop_m)
 
     def build(p, why):
         log(f"[campaign-2 specimen] {p}: {why}; making it ({n} {'polydisperse ' if poly else ''}particles, section "
             f"{width_m * 1e3:.4g} mm, E = {young_Pa:.3g} Pa)", quiet)
         diam, grec = poly_diameters(n, seed) if poly else (None, {})
         sim, rec = make(n, width_m, seed, young_Pa, prep_mu=prep_mu, threads=threads, quiet=quiet, diameters_m=diam,
-                        pour_young_Pa=pour_young_Pa)
+                        pour_young_Pa=pour_young_Pa, inlet_drop_m=inlet_drop_m)
         rec.update(grec, poly=bool(poly))
         rec.update(campaign=2, procedure_version=PROCEDURE_VERSION, engine_build=S.engine_fingerprint(),
                    boundary="walls")
@@ -291,8 +311,8 @@ def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACH
             f"{rec['K0_cube']:.3f}, e {rec['e_global']:.4f} (cube {rec['e_cube']:.4f}), Z {rec['Z']:.2f} "
             f"({rec['wall_time_s']:.0f} s)", quiet)
 
-    return first_use.made_once(specimen_file(cache, n, width_m, young_Pa, seed, prep_mu, poly, pour_young_Pa), _usable, build,
-                            "campaign2_specimen")
+    return first_use.made_once(specimen_file(cache, n, width_m, young_Pa, seed, prep_mu, poly, pour_young_Pa, inlet_drop_m),
+                               _usable, build, "campaign2_specimen")
 
 
 def check_young(path, spec, young_Pa):

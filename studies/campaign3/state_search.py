@@ -71,18 +71,21 @@ def specimen_state(sim, rec):
                 young_Pa=rec["young_Pa"], n=n, wall_time_s=rec.get("wall_time_s"))
 
 
-def trial(specimen, prep_mu, mode="quick", seed=0, cache=DEFAULT_CACHE, quiet=False, n=None):
-    """(path, state) of one trial: the walled specimen at this knob, E = 1e9 throughout."""
+def trial(specimen, prep_mu, mode="quick", seed=0, cache=DEFAULT_CACHE, quiet=False, n=None, inlet_drop_m=None):
+    """(path, state) of one trial: the walled specimen at this knob, E = 1e9 throughout;
+    inlet_drop_m: the second knob, the inlet's height above the bed (None: the column at rest)."""
     prep_mu = check_knob(prep_mu)
     cfg = C3.campaign_config(specimen, mode, seed, prep_mu=prep_mu, young_Pa=YOUNG_PA, n=n)
     path, spec, _ = SP.walled_specimen(cfg["n_particles"], cfg["width_m"], YOUNG_PA, seed, prep_mu=prep_mu, cache=cache,
-                                       quiet=quiet, poly=specimen == "poly", pour_young_Pa=None)
+                                       quiet=quiet, poly=specimen == "poly", pour_young_Pa=None,
+                                       inlet_drop_m=inlet_drop_m)
     side = Path(path).with_suffix(".state.json")      # D_c needs Voro++: measured once per file
     if side.is_file():
         st = json.loads(side.read_text())
     else:
         rec = (spec.provenance or {}).get("parameters") or {}
-        st = dict(specimen_state(S.load_simulation(path, threads=1), rec), prep_mu=prep_mu, specimen=specimen)
+        st = dict(specimen_state(S.load_simulation(path, threads=1), rec), prep_mu=prep_mu, specimen=specimen,
+                  inlet_drop_m=inlet_drop_m)
         atomic_write_text(side, json.dumps(st, indent=1, default=float))
     return path, st
 
@@ -108,12 +111,13 @@ def next_knob(done, target):
     return None if m >= hi else min(hi, 2.0 * m if m > 0 else 0.1)
 
 
-def search(specimen, mode="quick", seed=0, cache=DEFAULT_CACHE, max_trials=MAX_TRIALS, quiet=False):
-    """Trials until sigma'_v0 is within TOLERANCE of the thesis's; returns (best, trials)."""
+def search(specimen, mode="quick", seed=0, cache=DEFAULT_CACHE, max_trials=MAX_TRIALS, quiet=False, inlet_drop_m=None):
+    """Trials of prep_mu (at one inlet height) until sigma'_v0 is within TOLERANCE of the
+    thesis's; returns (best, trials)."""
     target = target_kPa(specimen)
     done = []
     for m in START:
-        done.append(trial(specimen, m, mode, seed, cache, quiet)[1])
+        done.append(trial(specimen, m, mode, seed, cache, quiet, inlet_drop_m=inlet_drop_m)[1])
         if abs(done[-1]["sigma_v0_kPa"] / target - 1) <= TOLERANCE:
             break
     while True:
@@ -125,7 +129,12 @@ def search(specimen, mode="quick", seed=0, cache=DEFAULT_CACHE, max_trials=MAX_T
             reached = sorted((d["prep_mu"], round(d["sigma_v0_kPa"], 1)) for d in done)
             raise StateSearchError(f"prep_mu: sigma'_v0 = {target:g} kPa is not reachable within "
                                    f"[{KNOB_RANGE[0]:g}, {KNOB_RANGE[1]:g}]; trials (prep_mu, sigma'_v0 kPa): {reached}")
-        done.append(trial(specimen, round(m, 3), mode, seed, cache, quiet)[1])
+        done.append(trial(specimen, round(m, 3), mode, seed, cache, quiet, inlet_drop_m=inlet_drop_m)[1])
+
+
+def label(specimen, inlet_drop_m=None):
+    """report.json's key: the specimen, and the inlet height when it is set."""
+    return specimen if inlet_drop_m is None else f"{specimen}_drop{inlet_drop_m * 1e3:g}mm"
 
 
 def write_report(specimen, best, done, out=OUT):
@@ -134,9 +143,11 @@ def write_report(specimen, best, done, out=OUT):
     p = out / "report.json"
     rep = json.loads(p.read_text()) if p.is_file() else {}
     thesis = C3.THESIS[specimen]
-    rep.setdefault("specimens", {})[specimen] = dict(
+    h = best.get("inlet_drop_m")
+    rep.setdefault("specimens", {})[label(specimen, h)] = dict(
         {k: best[k] for k in ("sigma_v0_kPa", "K0", "Zm", "Z", "e", "e_cube", "unstable_share", "D_c", "young_Pa", "n")},
-        knob=dict(name="prep_mu (sliding friction during the pour and K0)", value=best["prep_mu"]),
+        knob=dict(name="prep_mu (sliding friction during the pour and K0)", value=best["prep_mu"],
+                  inlet_drop_m=h),
         thesis=dict(sigma_v0_kPa=thesis["sigma_v0_kPa"], Zm=thesis["Zm0"],
                     K0_implied=(300.0 / thesis["sigma_v0_kPa"] - 1) / 2),
         within_tolerance=abs(best["sigma_v0_kPa"] / thesis["sigma_v0_kPa"] - 1) <= TOLERANCE,
@@ -154,17 +165,25 @@ def main(argv=None):
     ap.add_argument("--cache", type=Path, default=DEFAULT_CACHE)
     ap.add_argument("--trial", action="store_true", help="make one trial (--prep-mu) and print its state")
     ap.add_argument("--prep-mu", type=float, default=None)
+    ap.add_argument("--inlet-drop-mm", type=float, default=None,
+                    help="the inlet's height above the bed (mm, 0-200): the grains land at sqrt(2 g h); default: "
+                         "the loose column falls from rest")
     ap.add_argument("--max-trials", type=int, default=MAX_TRIALS)
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args(argv)
     try:
+        lo, hi = (1e3 * v for v in SP.INLET_DROP_RANGE_M)
+        if a.inlet_drop_mm is not None and not (math.isfinite(a.inlet_drop_mm) and lo <= a.inlet_drop_mm <= hi):
+            raise StateSearchError(f"inlet_drop_mm = {a.inlet_drop_mm:g}: the inlet's height above the bed must be in "
+                                   f"[{lo:g}, {hi:g}] mm")
+        h = None if a.inlet_drop_mm is None else a.inlet_drop_mm / 1e3
         if a.trial:
             if a.prep_mu is None:
                 raise StateSearchError("prep_mu: --trial needs --prep-mu in [0, 1]")
-            path, st = trial(a.specimen, a.prep_mu, a.mode, a.seed, a.cache, a.quiet)
+            path, st = trial(a.specimen, a.prep_mu, a.mode, a.seed, a.cache, a.quiet, inlet_drop_m=h)
             print(json.dumps(dict(st, file=str(path)), indent=1, default=float))
             return 0
-        best, done = search(a.specimen, a.mode, a.seed, a.cache, a.max_trials, a.quiet)
+        best, done = search(a.specimen, a.mode, a.seed, a.cache, a.max_trials, a.quiet, inlet_drop_m=h)
         log(f"[state search] {a.specimen}: prep_mu = {best['prep_mu']:g} -> sigma'_v0 {best['sigma_v0_kPa']:.1f} kPa "
             f"(thesis {target_kPa(a.specimen):g}), K0 {best['K0']:.3f}, Z_m {best['Zm']:.2f} (thesis "
             f"{C3.THESIS[a.specimen]['Zm0']:g}); {write_report(a.specimen, best, done)}", a.quiet)
