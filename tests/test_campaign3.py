@@ -5,6 +5,7 @@ the save and load. About a minute (the tiny specimen is built once, then cached)
 import math
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +14,11 @@ import pytest
 from engine_ext import state_io
 from studies.campaign3 import analysis, campaign, cyclic, reconsolidation
 from studies.campaign3 import config as C3
+from studies.campaign3 import specimen as SP3
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = dict(n=300, max_cycles=1)
+CACHE = Path(tempfile.gettempdir()) / "dem_study_tests" / "test_campaign3" / "specimens"   # never the checkout
+TINY = dict(n=300, max_cycles=1, pour_young_Pa=1e8)     # the named E = 1e8 pour: sqrt(10) x fewer pour steps
 RATE = 0.5
 
 
@@ -63,8 +66,10 @@ def test_split_recovers_a_known_curve():
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("c3")
     cfg = C3.campaign_config("mono", **TINY)
-    stage = cyclic.run_cyclic(cfg, out, figures=False, quiet=True)
-    return cfg, stage, out
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(SP3, "DEFAULT_CACHE", CACHE)
+        stage = cyclic.run_cyclic(cfg, out, figures=False, quiet=True)
+        yield cfg, stage, out
 
 
 def test_cyclic_stage_saves_each_cycle(tiny):
@@ -108,13 +113,12 @@ def test_checkpoint_of_another_specimen_is_refused(tiny):
 
 
 def test_pour_stiffness_is_a_named_option():
-    """--pour-young 1e9 makes the quick campaign pour at the thesis's E (the state-matched specimens
-    of studies.campaign3.state_search), names it in the label, and is range-checked."""
-    from studies.campaign3 import config as C3
-    c = C3.campaign_config("mono", "quick", prep_mu=0.5, pour_young_Pa=1e9)
-    assert c["prep_young_Pa"] == 1e9 and c["label"] == "mono_prepmu0.5_pourE1e+09"
+    """The quick campaign pours at the thesis's E = 1e9 (issue 28); --pour-young 1e8 is the named
+    earlier variant, in its label and notes; out of range it is refused."""
+    c = C3.campaign_config("mono", "quick", prep_mu=0.5)
+    assert c["prep_young_Pa"] == 1e9 and c["label"] == "mono_prepmu0.5"
     assert not any("poured at" in n for n in c["notes"])
-    d = C3.campaign_config("mono", "quick")
-    assert d["prep_young_Pa"] == 1e8 and d["label"] == "mono" and any("poured at E = 1e+08" in n for n in d["notes"])
+    d = C3.campaign_config("mono", "quick", pour_young_Pa=1e8)
+    assert d["prep_young_Pa"] == 1e8 and d["label"] == "mono_pourE1e+08" and any("poured at E = 1e+08" in n for n in d["notes"])
     with pytest.raises(ValueError, match="pour_young"):
         C3.campaign_config("mono", "quick", pour_young_Pa=1.0)

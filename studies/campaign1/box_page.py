@@ -38,8 +38,10 @@ def findings(rep):
             rows.append([f"K0 of the specimen ({label}), central cube", f"{t['K0']:g} at e = {t['e']:g}",
                          f"{s['K0_cube']:.3f}", "agrees" if ok else "disagrees", "within 0.05"])
     by = {}
-    for r in rep["runs"]:
-        by.setdefault((r["boundary"], r["size"], r["e_box"]), {})[r["path"]] = r
+    for r in rep["runs"]:      # a path run twice (SHV to 100 and to 200 cycles): the longer run
+        d = by.setdefault((r["boundary"], r["size"], r["e_box"]), {})
+        if r["path"] not in d or r["cycles_run"] > d[r["path"]]["cycles_run"]:
+            d[r["path"]] = r
     for (boundary, size, e), paths in sorted(by.items(), key=lambda kv: str(kv[0])):
         where = f"{boundary}, {size}, e = {e:g}"
         shv, rsn0 = paths.get("SHV"), paths.get("Rayleigh_RSN0")

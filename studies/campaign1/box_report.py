@@ -100,6 +100,8 @@ def runs(size, missing=None):
     root = OUT / "runs"
     found = []
     for boundary, sub in (("six_walls", f"{size}_six_walls"), ("periodic", f"{size}_periodic"),
+                          # SHV continued to 200 cycles (the same run as the 100-cycle one up to 100)
+                          ("six_walls", f"{size}_six_walls_200"),
                           # the control: the periodic twin at the shear amplitude the box delivers
                           ("periodic_at_delivered_shear", f"{size}_periodic_delivered_amplitude"),
                           # the twin matched to the cube in K0 as well as e (studies.campaign1.k0_twin)
@@ -118,8 +120,9 @@ def runs(size, missing=None):
 def with_rnde(found):
     out = []
     for r in found:
-        ref = next((x for x in found if x["boundary"] == r["boundary"] and x["e_label"] == r["e_label"]
-                    and x["path"] == "SHV"), None)
+        # SHV's reference: the one that liquefied, else the one that ran longest
+        shv = [x for x in found if x["boundary"] == r["boundary"] and x["e_label"] == r["e_label"] and x["path"] == "SHV"]
+        ref = max(shv, key=lambda x: (x["nde"]["liquefied"], x["nde"]["cycles"]), default=None)
         rn = {}
         for way in ("nominal", "delivered", "dissipation"):
             a, b = r["nde"].get(way), None if ref is None else ref["nde"].get(way)

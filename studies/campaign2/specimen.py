@@ -31,7 +31,8 @@ from studies.campaign2.config import C, CUBE_M, P0_PA, STEPS_PER_CYCLE_N, materi
 from studies.specimen import first_use
 
 PROCEDURE = "studies.campaign2.specimen (poured under g between two walls, K0 by the top wall's servo, g = 0)"
-PROCEDURE_VERSION = 1
+PROCEDURE_VERSION = 2                     # 2: the K0 target corrected only after a converged pass
+K0_MAX_PASSES = 10
 G_M_PER_S2 = 9.81
 BOTTOM, TOP = 0, 1                        # wall indices
 LATTICE_XY, LATTICE_Z, JITTER = 1.1, 1.1, 0.02    # x d: the jittered neighbours stay 1.06 d apart
@@ -41,7 +42,9 @@ INLET_DROP_RANGE_M = (0.0, 0.2)           # up to 2 m/s at landing: the overlap 
 P_TOLERANCE = 0.01                        # |p'_cube / 100 kPa - 1|
 SERVO = dict(max_speed_m_per_s=0.02, relaxation_steps=1000.0, stress_tolerance=3e-3, unbalanced_tolerance=0.01,
              hold_steps=300)
-DEFAULT_CACHE = REPO_ROOT / "results" / "specimens" / "campaign2"
+# one cache for the walled specimens of campaigns 2 and 3 and of the state search: the same recipe
+# is the same file, so chapter 6's monodisperse specimen is chapter 5's (thesis section 6.2.1)
+DEFAULT_CACHE = REPO_ROOT / "results" / "specimens" / "walled"
 
 
 def log(msg, quiet=False):
@@ -224,9 +227,12 @@ def check_inlet_drop(h_m):
 
 def _k0_passes(sim, target, t_start, quiet):
     """Top-wall servo passes on sigma'_v, the target corrected until p' of the cube is 100 kPa
-    within 1 %: (the last target, the record of each pass)."""
+    within 1 %: (the last target, the record of each pass). A pass that has not converged is
+    continued at the same target: correcting from a lagging p' overshot (version 1 loaded one
+    specimen to p' = 140 kPa and unloaded it to 100, an OCR of 1.4 that raised its K0 from 0.38
+    to 0.47)."""
     passes = []
-    for _ in range(6):
+    for _ in range(K0_MAX_PASSES):
         ok, steps = _servo(sim, target, max_s=0.2)
         s = cube_stress(sim)
         p = float(np.trace(s) / 3)
@@ -236,7 +242,8 @@ def _k0_passes(sim, target, t_start, quiet):
             f"{p / 1e3:.2f} kPa, K0 {passes[-1]['K0_cube']:.3f} ({time.perf_counter() - t_start:.0f} s)", quiet)
         if abs(p / P0_PA - 1.0) < P_TOLERANCE and ok:
             break
-        target *= P0_PA / p
+        if ok:
+            target *= P0_PA / p
     return target, passes
 
 
@@ -287,7 +294,21 @@ def check(path, spec):
 
 
 def _usable(p):
-    return first_use.usable(p, "procedure_version", PROCEDURE_VERSION)
+    spec, state, why = first_use.usable(p, "procedure_version", PROCEDURE_VERSION)
+    if spec is None and why.startswith("made by another"):
+        # version 1 differs from 2 only after an unconverged K0 pass: a file without one is the same
+        old = first_use.usable(p, "procedure_version", 1, check=_every_k0_pass_converged)
+        if old[0] is not None or old[2] == V1_OVERSHOT:
+            return old
+    return spec, state, why
+
+
+def _every_k0_pass_converged(spec):
+    passes = ((spec.provenance or {}).get("parameters") or {}).get("k0_passes") or []
+    return None if passes and all(q["converged"] for q in passes) else V1_OVERSHOT
+
+
+V1_OVERSHOT = "made by procedure version 1 with an unconverged K0 pass (its target overshot)"
 
 
 def walled_specimen(n, width_m, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, threads=1, quiet=False,

@@ -42,9 +42,9 @@ def build_parser():
     ap.add_argument("--young", type=float, default=None, help="particle E (Pa) of the shear (default 1e9)")
     ap.add_argument("--prep-mu", type=float, default=None, help="sliding friction during the pour and K0 "
                     "(default the study's 0.5)")
-    ap.add_argument("--pour-young", type=float, default=None, help="particle E (Pa) during the pour (default quick "
-                    "1e8, reference 1e9; 1e9 is the thesis's, and the state-matched specimens' of "
-                    "studies.campaign3.state_search)")
+    ap.add_argument("--pour-young", type=float, default=None, help="particle E (Pa) during the pour (default the "
+                    "thesis's 1e9, as the state-matched specimens of studies.campaign3.state_search; 1e8 names the "
+                    "earlier quick variant)")
     ap.add_argument("--n", type=int, default=None, help="monodisperse-equivalent particle count (default the mode's)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--threads", type=int, default=1)

@@ -12,10 +12,9 @@ Readings of what the thesis leaves open (stated in every output):
   as campaign 2): reported beside the thesis's 151.3 / 170.2 kPa, never imposed.
 
 Quick mode (the default): campaign 2's quick size (2000 spheres in a 16 mm section; the
-polydisperse one 2659 particles, the same solid volume), poured at E = 1e8 Pa and
-K0-consolidated at the thesis's E = 1e9 Pa (studies.campaign3.specimen): at 0.1 % the cyclic
-degradation depends on the stiffness (results/campaign3/README.md), so the shear runs at the
-thesis's E. The cyclic stage runs at 50 Hz, not 5 Hz (I < 1e-3 down to p' = 1 kPa; campaign 2's quick
+polydisperse one 2659 particles, the same solid volume), at the thesis's E = 1e9 Pa throughout,
+the pour included (issue 28: the pour's E set sigma'_v0; `--pour-young 1e8` names the earlier
+quick variant, results/campaign3/quick_pourE1e8/). The cyclic stage runs at 50 Hz, not 5 Hz (I < 1e-3 down to p' = 1 kPa; campaign 2's quick
 679 Hz liquefied by inertia); reconsolidation at 5e-2 1/s, 100 x the thesis's.
 Reference: 10,000 spheres in a 30 mm section, E = 1e9 Pa throughout, 5 Hz, 5e-4 1/s.
 """
@@ -43,7 +42,7 @@ THESIS = dict(mono=dict(sigma_v0_kPa=151.3, cycle_of_liquefaction=6, Zm0=4.3,
                                (4, 0.00120, 0.560, 0.0021)],
                         liquefied_split=(0.0089, 0.0021)))
 THESIS_M, THESIS_ENTRY_KPA = 0.2, 0.42   # E_s ~ sigma'_v^0.2 (Eq. 6.1-6.2), entered at about 0.42 kPa
-MODE = dict(quick=dict(n_mono=2000, width_m=16e-3, prep_young_Pa=1e8, young_Pa=1e9, frequency_hz=50.0,
+MODE = dict(quick=dict(n_mono=2000, width_m=16e-3, prep_young_Pa=1e9, young_Pa=1e9, frequency_hz=50.0,
                        rate_per_s=5e-2, max_cycles=20),
             reference=dict(n_mono=10000, width_m=30e-3, prep_young_Pa=1e9, young_Pa=1e9,
                            frequency_hz=THESIS_FREQUENCY_HZ, rate_per_s=THESIS_RATE_PER_S, max_cycles=30))

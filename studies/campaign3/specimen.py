@@ -1,23 +1,25 @@
 """Campaign 3's two walled specimens, made by campaign 2's procedure (studies.campaign2.specimen:
 poured under g between two walls, K0 by the top wall's servo to p' = 100 kPa in the measurement
 region, g = 0), monodisperse (d = 1.8 mm) or polydisperse (Toyoura x10, cut at 1.06 mm, D50 by
-mass 1.8 mm; studies.campaign2.specimen.poly_diameters). Quick mode pours at E = 1e8 Pa and
-consolidates at the thesis's 1e9 Pa. Cached in results/specimens/campaign3, made once under a
-lock for yade-batch rows. Also the specimen report the issue asks for: sigma'_v0, K0, Z_m, the
+mass 1.8 mm; studies.campaign2.specimen.poly_diameters), at the thesis's E = 1e9 Pa throughout
+(`--pour-young 1e8` names the earlier quick variant that poured at 1e8). Cached with campaign 2's
+in results/specimens/walled (one file per recipe, shared), made once under a lock for yade-batch
+rows. Also the specimen report the issue asks for: sigma'_v0, K0, Z_m, the
 unstable proportion and Z per size class."""
 from __future__ import annotations
 
 import numpy as np
 
-from studies import REPO_ROOT
 from studies.campaign2 import specimen as SP
 
-DEFAULT_CACHE = REPO_ROOT / "results" / "specimens" / "campaign3"
+DEFAULT_CACHE = SP.DEFAULT_CACHE
 SIZE_CLASSES_MM = (1.06, 1.38, 1.7, 2.0, 2.4, 5.0)   # the polydisperse classes (lower edges, mm; last: the top)
 
 
-def walled(cfg, cache=DEFAULT_CACHE, quiet=False):
-    """(path, Specimen, exact state) of the configuration's specimen, made on first use."""
+def walled(cfg, cache=None, quiet=False):
+    """(path, Specimen, exact state) of the configuration's specimen, made on first use (in
+    DEFAULT_CACHE unless cache is given; read at call time, so that tests can point it elsewhere)."""
+    cache = DEFAULT_CACHE if cache is None else cache
     pour = cfg["prep_young_Pa"] if cfg["prep_young_Pa"] != cfg["young_Pa"] else None
     return SP.walled_specimen(cfg["n_particles"], cfg["width_m"], cfg["young_Pa"], cfg["seed"], prep_mu=cfg["prep_mu"],
                               cache=cache, threads=cfg["threads"], quiet=quiet, poly=cfg["specimen"] == "poly",

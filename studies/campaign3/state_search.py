@@ -39,7 +39,7 @@ KNOB_RANGE = (0.0, 1.0)            # a sliding friction coefficient
 START = (0.5, 0.2)                 # the thesis's own friction, then a lower one
 TOLERANCE = 0.05                   # |sigma'_v0 / thesis - 1|
 MAX_TRIALS = 7
-DEFAULT_CACHE = REPO_ROOT / "results" / "specimens" / "campaigns23_state"
+DEFAULT_CACHE = SP.DEFAULT_CACHE       # campaigns 2 and 3 use the chosen file from there as it is
 OUT = REPO_ROOT / "results" / "campaigns23_state"
 
 
