@@ -416,3 +416,22 @@ def test_yade_batch_row(tiny_specimen, tmp_path):
     assert s["e_basis"] == "thesis_box" and s["e"] == 0.79
     assert s["e_target"] == c1.periodic_e_for_thesis_box(0.79) and abs(s["e_specimen"] - s["e_target"]) <= 0.005
     assert "bridge failed" not in log and "yade_bridge.to_yade not available" not in log
+
+
+def test_paths_in_two_processes_are_the_runs_of_one(tiny_specimen, tmp_path):
+    """`--jobs 2` runs each path in a child process of the script; the time series are the same,
+    byte for byte, as `--jobs 1` in one process, and the parent still writes the RNDE of each
+    (a liquefaction threshold of 99.9 kPa makes both paths 'liquefy' within the half cycle)."""
+    base = [sys.executable, str(ROOT / "studies" / "rayleigh.py"), "--rsn", "0", "--paths", "SHV", "--n", str(N_TINY),
+            "--seed", str(SEED), "--cache", str(CACHE), "--cycles", "0.5", "--no-figures", "--quiet",
+            "--e-basis", "specimen", "--liquefaction-kPa", "99.9"]
+    for jobs in ("1", "2"):
+        subprocess.run(base + ["--jobs", jobs, "--out", str(tmp_path / jobs)], check=True, timeout=600,
+                       capture_output=True)
+    for label in ("Rayleigh_RSN0_e0.79", "SHV_e0.79"):
+        a, b = ((tmp_path / j / label / "timeseries.csv").read_bytes() for j in ("1", "2"))
+        assert a == b and len(a) > 1000, label
+        s = json.loads((tmp_path / "2" / label / "summary.json").read_text())
+        assert s["liquefied"] and s["rnde_reference"] == "SHV_e0.79", label
+        # RNDE = NDE / NDE(SHV) by the parent after both children (early NDE may have either sign)
+        assert math.isfinite(s["rnde"]) and (s["rnde"] == 1.0) == (label == "SHV_e0.79"), label

@@ -6,7 +6,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +37,7 @@ def build_parser(family=None):
     ap.add_argument("--paths", nargs="+", metavar="NAME", help="any of " + ", ".join(PATH_KEYS))
     if family in (None, "rayleigh"):
         ap.add_argument("--rsn", nargs="+", type=float, metavar="RSN", help="Rayleigh paths by RSN "
-                        "(default 0 0.25 1 4 for rayleigh.py)")
+                        "(default for rayleigh.py: 0 0.25 1 4, and SHV at the same e, the reference of RNDE)")
     if family in (None, "love"):
         ap.add_argument("--ar", nargs="+", type=float, metavar="AR", help="Love paths by AR (default 0.25 1 4)")
     ap.add_argument("--e", nargs="+", type=float, default=[0.79], metavar="E",
@@ -94,12 +97,17 @@ def build_parser(family=None):
     ap.add_argument("--energy", action="store_true", help="keep the engine's energy bookkeeping (contact dissipation "
                     "in summary.json energy_J; always on for a specimen of six walls); the motion is the same, the "
                     "pair loop slower")
+    ap.add_argument("--jobs", type=int, default=0, help="paths run at once, one process each (default 0: one "
+                    "per core, up to the number of paths; 1 in a yade-batch row). The runs are the same bit for bit")
+    ap.add_argument("--only", default=None, help=argparse.SUPPRESS)   # one path of a --jobs run (its child)
     ap.add_argument("--no-figures", action="store_true")
     ap.add_argument("--quiet", action="store_true")
     return ap
 
 
 def resolve_paths(args, family=None):
+    if getattr(args, "only", None):
+        return [canonical_path(args.only)]
     names = []
     if getattr(args, "paths", None):
         names += [canonical_path(p) for p in args.paths]
@@ -109,6 +117,8 @@ def resolve_paths(args, family=None):
         names += [canonical_path(f"Love_AR{x:g}") for x in args.ar]
     if not names:
         names = list(FAMILIES[family]) if family else list(PATH_KEYS)
+        if family == "rayleigh":
+            names.append("SHV")       # RNDE = NDE / NDE of SHV at the same e: the chapter's key number
     seen = []
     for n in names:
         if n not in seen:
@@ -235,14 +245,50 @@ def main(argv=None, family=None):
         print("[yade] engine_ext.yade_bridge.to_yade not available: O.bodies/O.cell are not updated", flush=True)
     resume = "always" if args.resume else ("never" if args.fresh else "auto")
     results = []
-    for cfg in cfgs:
-        results.append(run_path(cfg, out, resume=resume, figures=not args.no_figures, quiet=args.quiet,
-                                bridge=bridge))
+    jobs = _jobs(args, len(cfgs))
+    if jobs > 1:
+        _run_in_processes(argv, family, cfgs, jobs)
+    else:
+        for cfg in cfgs:
+            results.append(run_path(cfg, out, resume=resume, figures=not args.no_figures, quiet=args.quiet,
+                                    bridge=bridge))
+    if args.only:
+        return results
     update_rnde(out)
     if not args.quiet and not in_batch():
         _report(out)
     wait_if_batch()
     return results
+
+
+def _jobs(args, n_runs):
+    """Processes for the runs: --jobs, or one per core up to the runs (1 in a batch row, where
+    yade-batch shares the cores, and for a single run)."""
+    if args.jobs < 0:
+        raise ValueError(f"jobs: must be an integer >= 0 (0: one per core), found {args.jobs}")
+    if args.only or in_batch() or n_runs < 2:
+        return 1
+    return min(n_runs, args.jobs or len(os.sched_getaffinity(0)))
+
+
+def _run_in_processes(argv, family, cfgs, jobs):
+    """Each run in a child process of this script (`--only PATH --e E`), `jobs` at a time; the
+    specimen they share is made once under its lock. A child's failure stops the command."""
+    script = ROOT / "studies" / f"{family or 'rayleigh'}.py"
+    todo = [[sys.executable, str(script), *argv, "--only", c["path"], "--e", repr(float(c["e_label"])), "--jobs", "1"]
+            for c in cfgs]
+    running, failed = {}, []
+    while todo or running:
+        while todo and len(running) < jobs:
+            cmd = todo.pop(0)
+            running[subprocess.Popen(cmd)] = cmd[cmd.index("--only") + 1]
+        time.sleep(0.5)
+        for p in [p for p in running if p.poll() is not None]:
+            key = running.pop(p)
+            if p.returncode != 0:
+                failed.append(f"{key} (exit {p.returncode})")
+    if failed:
+        raise RuntimeError("paths failed: " + ", ".join(failed))
 
 
 def _report(out):
