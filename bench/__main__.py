@@ -9,7 +9,7 @@ gamma_xy = 1 % sin(2 pi 5 Hz t), the same dt (Eq. 3.23, N = 15) on every engine.
   one process, and 1 and 2 one-thread processes side by side (the process-per-job design).
 - YADE: CohFrictMat + Law2_ScGeom6D_CohFrictPhys_CohesionMoment (alphaKr = 0.25, etaRoll = mu_r/2:
   the same k_r and rolling limit for equal spheres; no dashpot).
-- LAMMPS (1 and 2 MPI ranks) and LIGGGHTS (1): the mapping of studies/peers, which records
+- LAMMPS (1 and 2 MPI ranks) and LIGGGHTS (1): the mapping of studies/interop, which records
   term by term where each peer's law differs from the thesis's.
 Each figure is a ratio measured in this one run on this machine. Results go to bench/out/bench.json
 and bench/RESULTS.md.
@@ -44,7 +44,7 @@ def specimen(n=2000, seed=0):
     path = OUT / f"specimen_{n}_seed{seed}.npz"
     if path.exists():
         return path
-    from studies.prepare import make_specimen
+    from studies.specimen.prepare import make_specimen
     OUT.mkdir(parents=True, exist_ok=True)
     print(f"[bench] making the {n}-sphere K0 specimen (cached afterwards) ...", flush=True)
     sim, rec = make_specimen(n=n, seed=seed, target_Pa=1e5, quiet=True, threads=2, **PARAMS)
@@ -133,7 +133,7 @@ def process_design_repeat(pack_path, steps):
 
 
 def yade_run(pack_path, steps, threads, dt_s):
-    from studies.yade_runner import run_yade_cyclic_shear
+    from studies.interop.yade_runner import run_yade_cyclic_shear
     p = dict(young=PARAMS["young_Pa"], poisson=1.0, density=PARAMS["density_kg_m3"], mu=PARAMS["mu"],
              mu_r=PARAMS["mu_rolling"], dt=dt_s, n_steps=steps, warmup=200, gamma0=GAMMA0, freq=FREQ_HZ,
              ramp_cycles=0)
@@ -235,8 +235,8 @@ def main(argv=None):
 def peer_runs(pack, steps, dt_s):
     """LAMMPS at 1 and 2 MPI ranks and LIGGGHTS at 1, on the same specimen, dt and shear."""
     from bench.peers import run_lammps, run_liggghts
-    from studies.peers.lammps import LammpsRunError, lammps_available
-    from studies.peers.liggghts import liggghts_available
+    from studies.interop.lammps import LammpsRunError, lammps_available
+    from studies.interop.liggghts import liggghts_available
     out = {}
     if lammps_available():
         print("[bench] LAMMPS pair_style granular, 1 and 2 MPI ranks ...", flush=True)

@@ -102,7 +102,7 @@ def write(o, a, path):
               "beyond one machine (more ranks than one node's cores), which engine_ext's threads cannot take.",
               "- engine_ext memory is its own arrays; LAMMPS's is its reported allocation (ghosts, bins, "
               "neighbour lists included).",
-              "- LAMMPS runs the mapped law of studies/peers/lammps.py (its differences from the thesis's law: "
+              "- LAMMPS runs the mapped law of studies/interop/lammps.py (its differences from the thesis's law: "
               "bench/RESULTS.md).", ""]
     path.write_text("\n".join(lines))
 

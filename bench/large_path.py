@@ -4,7 +4,7 @@ against engine_ext on threads, from the same state, for the same steps.
     /usr/bin/python3 -m bench.large_path [--path Rayleigh_RSN1] [--tile 4] [--cycles 0.25] [--ranks 2]
 
 The quick campaign-1 specimen (2000 spheres, e = 0.79) is tiled tile^3 times
-(studies.peers.lammps_path.export); LAMMPS runs the deck (F(t), streaming, liquefaction check,
+(studies.interop.lammps_path.export); LAMMPS runs the deck (F(t), streaming, liquefaction check,
 per-step W and eps*_eqv, contact dumps every --contacts-every outputs) and is read back into
 the campaign's time-series format; engine_ext runs the same path on the same tiled state with
 its springs at zero (as LAMMPS's data file must start) on --ranks threads. Memory: LAMMPS's
@@ -26,7 +26,7 @@ OUT = ROOT / "bench" / "out" / "large_path"
 
 def engine_run(deck_dir, man, threads):
     """engine_ext on the deck's own specimen, for the deck's steps."""
-    from studies.peers.lammps_path import engine_simulation
+    from studies.interop.lammps_path import engine_simulation
     sim = engine_simulation(deck_dir, threads)
     n = man["n_particles"]
     t0 = time.perf_counter()
@@ -42,7 +42,7 @@ def engine_run(deck_dir, man, threads):
 
 def main(argv=None):
     from studies.campaign1.config import run_config
-    from studies.peers import lammps_path
+    from studies.interop import lammps_path
     from bench.large import _MEM
     ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m bench.large_path", description=__doc__.split("\n\n")[0])
     ap.add_argument("--path", default="Rayleigh_RSN1")

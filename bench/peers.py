@@ -1,5 +1,5 @@
 """The bench's peer engines on its specimen: LAMMPS (1 and 2 MPI ranks) and LIGGGHTS (1 rank),
-through the one mapping of the thesis law in studies.peers (the cross-check uses it too).
+through the one mapping of the thesis law in studies.interop (the cross-check uses it too).
 
     run_lammps(pack, steps, ranks, dt_s, workdir) -> dict (pps, wall_s, law, stress_kPa)
     run_liggghts(pack, steps, dt_s, workdir) -> dict
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from studies.peers import lammps, liggghts
+from studies.interop import lammps, liggghts
 
 WARMUP = 200
 

@@ -112,7 +112,7 @@ def write_results(o, a, path):
             continue
         col = peer.lower()
         lines += [f"## {peer}'s law against the thesis's, term by term", "",
-                  f"Deck: `{run['deck']}` (written by studies/peers/{col}.py). Stress after the run, kPa "
+                  f"Deck: `{run['deck']}` (written by studies/interop/{col}.py). Stress after the run, kPa "
                   f"(compression-positive): sigma_xx {run['stress_kPa'][0][0]:.2f}, sigma_zz "
                   f"{run['stress_kPa'][2][2]:.2f}, sigma_xy {run['stress_kPa'][0][1]:.3f}; engine_ext: sigma_xx "
                   f"{o['ext_run_1t']['stress_kPa'][0][0]:.2f}, sigma_zz {o['ext_run_1t']['stress_kPa'][2][2]:.2f}, "

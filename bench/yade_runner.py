@@ -1,4 +1,4 @@
-"""Throughput of YADE's reference law (CohFrictMat, studies/yade_reference.py) on a packing;
+"""Throughput of YADE's reference law (CohFrictMat, studies/interop/yade_reference.py) on a packing;
 see docs/yade_reference.md.
 
     /usr/bin/python3 bench/yade_runner.py makepack --out /tmp/pack2000.npz --n 2000
@@ -8,7 +8,7 @@ import argparse
 import json
 import sys
 
-from studies.yade_runner import make_test_packing, run_yade_cyclic_shear
+from studies.interop.yade_runner import make_test_packing, run_yade_cyclic_shear
 
 
 def _main(argv=None):

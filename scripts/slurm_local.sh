@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A one-node Slurm on this machine (munge, slurmctld, slurmd as root), for the tests and for
-# trying `studies.slurm` without a cluster. Debian packages: slurm-wlm, munge.
+# trying `studies.cluster.slurm` without a cluster. Debian packages: slurm-wlm, munge.
 #
 #   bash scripts/slurm_local.sh start   # idempotent; prints the SLURM_CONF to export
 #   bash scripts/slurm_local.sh stop

@@ -16,7 +16,7 @@ import numpy as np
 
 import engine_ext as ee
 from studies import REPO_ROOT as ROOT
-from studies.prepare import make_specimen
+from studies.specimen.prepare import make_specimen
 
 
 def main(argv=None):

@@ -1,4 +1,4 @@
-"""Campaign 1 study layer (studies/campaign1/ on studies/runner.py): controller kinematics, stop rule, exact
+"""Campaign 1 study layer (studies/campaign1/ on studies/core/runner.py): controller kinematics, stop rule, exact
 resume after a kill, refusal of bad options, specimen selection by e. A tiny target-e
 specimen (200 particles, e = 0.79 within 0.005, studies.specimen; about 3 s) is made once
 by the session fixture and cached, with its search trials, under
@@ -274,7 +274,7 @@ def test_e_selects_target_specimen_and_reuses_it(tiny_specimen, tmp_path):
 
 def test_specimen_file_without_sidecar_runs_close_to_the_exact_start(tiny_specimen, tmp_path):
     """--specimen FILE without its engine-state sidecar starts from the file's contact table
-    (studies.history_transfer): the same p'0 as the exact start (the file's stress, to 1e-12)
+    (studies.specimen.history): the same p'0 as the exact start (the file's stress, to 1e-12)
     and p' within 0.1 % of p'0 over the first 0.1 cycle. (Before the one transfer function,
     this start had p'0 = 0 and failed with a division by zero.)"""
     import shutil

@@ -12,8 +12,8 @@ import pytest
 import engine_ext as ee
 from studies.campaign1 import box, delivered
 from studies.campaign1 import thesis_specimen as T
-from studies.campaign1.paths import path_amplitudes
 from studies.campaign1.config import CAMPAIGN as C
+from studies.campaign1.paths import path_amplitudes
 
 
 def test_counts_scale_with_volume():
@@ -90,7 +90,7 @@ def test_periodic_cell_carries_a_gas_exactly(key):
     """Particles that touch nothing follow a periodic cell's F exactly: delivered/imposed is 1
     to round-off on every path component and nothing appears off the path (this checks the
     unwrapping through fractional coordinates and the fit, over a whole cycle)."""
-    from studies import prepare
+    from studies.specimen import prepare
     x, r, H = prepare.random_cloud(400, np.full(400, C.diameter_m / 2), solid_fraction=0.05, seed=4)
     sim = ee.simulation(x, r, H, material=C.material(), options=ee.options(rolling=True))
     res, _ = delivered.measure(sim, path_amplitudes(key), 240.0, cycles=1, samples_per_cycle=16)
@@ -173,7 +173,7 @@ def test_reference_mode_defaults_to_the_thesis_way_box(tmp_path):
 def test_k0_twin_servos_reach_the_target_k0_at_p100():
     """The K0-matched twin's two servos in turn end with sigma_z and p' both within 1 % of their
     targets, so K0 = (3 p' / sigma_z - 1) / 2 is within 0.02 of the target; e moves little."""
-    from studies import prepare
+    from studies.specimen import prepare
     from studies.campaign1 import k0_twin
     sim, _ = prepare.make_specimen(n=300, diameter_m=C.diameter_m, young_Pa=C.young_Pa, density_kg_m3=C.density_kg_m3,
                                    mu=C.mu, mu_rolling=C.mu_rolling, seed=3, quiet=True)

@@ -12,13 +12,13 @@ import pytest
 
 import engine_ext as ee
 from engine_ext import state_io
-from studies import parameters
 from studies import specimen as S
 from studies.campaign2 import config as CF
 from studies.campaign2 import measures as M
 from studies.campaign2 import report
 from studies.campaign2 import specimen as SP
 from studies.campaign2.run import run_shear
+from studies.core import parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 N = 300

@@ -1,9 +1,11 @@
-"""The campaign registry (studies.campaigns): every entry script at the top of studies/ that runs
+"""The campaign registry (studies.core.campaigns): every entry script at the top of studies/ that runs
 a table is registered once, every registered script and module exists, and the Slurm submitter
 finds a campaign's report through it."""
 import importlib
 
-from studies import REPO_ROOT, campaigns, slurm
+from studies import REPO_ROOT
+from studies.cluster import slurm
+from studies.core import campaigns
 
 
 
@@ -50,3 +52,13 @@ def test_every_campaign_has_a_report_option():
         assert "--report" in c.report and any(s in c.report for s in c.scripts), c
     from studies.campaign3 import cli as c3
     assert c3.build_parser().parse_args(["--report"]).summary is True
+
+
+def test_only_entry_scripts_at_the_top_of_studies():
+    """studies/ holds entry scripts (and __init__.py) at its top: the registered ones and the demo;
+    library modules live in packages by role (docs/study_layer.md)."""
+    entry = {s for c in campaigns.CAMPAIGNS for s in c.scripts} | {"demo.py"}   # demo: runs no table
+    top = {p.name for p in (REPO_ROOT / "studies").glob("*.py")} - {"__init__.py"}
+    assert top == entry, sorted(top ^ entry)
+    for name in top:
+        assert 'if __name__ == "__main__"' in (REPO_ROOT / "studies" / name).read_text(), name

@@ -22,7 +22,7 @@ ALLOWED = {
 }
 SOURCES = {"engine_ext": ROOT / "engine_ext" / "python", "studies": ROOT / "studies",
            "verify": ROOT / "verify", "bench": ROOT / "bench"}
-SYS_PATH_ALLOWED = {("studies/yade_io.py", "import_yade")}   # YADE's /usr/lib/.../yade-double/py
+SYS_PATH_ALLOWED = {("studies/interop/yade_io.py", "import_yade")}   # YADE's /usr/lib/.../yade-double/py
 
 
 def _module_parts(path, package):
@@ -97,7 +97,7 @@ def _files():
 
 def test_sources_found():
     names = {str(p.relative_to(ROOT)) for _, p in _files()}
-    for must in ("engine_ext/python/engine_ext/state_io.py", "studies/campaign1/__init__.py", "studies/runner.py",
+    for must in ("engine_ext/python/engine_ext/state_io.py", "studies/campaign1/__init__.py", "studies/core/runner.py",
                  "verify/wavepaths.py", "bench/__main__.py"):
         assert must in names, must
 
@@ -120,7 +120,7 @@ def test_no_sys_path_edits():
 
 BAD_STUDY = """\
 import math
-from studies import wavepaths
+from studies.physics import wavepaths
 
 
 def helper():
@@ -137,11 +137,11 @@ def other():
 @pytest.mark.parametrize("package, module, source, expect", [
     ("studies", ["studies", "x"], BAD_STUDY, ["studies/x.py:6: studies imports verify.inertial",
                                               "studies/x.py:12: studies imports bench.yade_runner"]),
-    ("engine_ext", ["engine_ext", "y"], "from studies import specimen_io\n", ["engine_ext/y.py:1: engine_ext imports"]),
+    ("engine_ext", ["engine_ext", "y"], "from studies.specimen import format\n", ["engine_ext/y.py:1: engine_ext imports"]),
     ("verify", ["verify", "z"], "from .registry import register\nfrom bench import yade_runner\n",
      ["verify/z.py:2: verify imports bench "]),
     ("bench", ["bench", "w"], "def f():\n    from verify import wavepaths\n", ["bench/w.py:2: bench imports verify"]),
-    ("verify", ["verify", "ok"], "from . import registry\nfrom studies import wavepaths\nimport engine_ext\n", []),
+    ("verify", ["verify", "ok"], "from . import registry\nfrom studies.physics import wavepaths\nimport engine_ext\n", []),
 ])
 def test_checker_fails_on_a_bad_arrow(package, module, source, expect):
     """The checker itself: a deliberately bad import is reported with file and line."""
@@ -154,7 +154,7 @@ def test_checker_fails_on_a_bad_arrow(package, module, source, expect):
 
 def test_checker_resolves_relative_imports():
     """`from ..verify import x` inside studies/campaign1/paths.py runs back; `from . import y` does not."""
-    bad = violations_in("from . import config\nfrom .. import wavepaths\n", "studies/campaign1/paths.py", "studies",
+    bad = violations_in("from . import config\nfrom ..physics import wavepaths\n", "studies/campaign1/paths.py", "studies",
                         ["studies", "campaign1", "paths"])
     assert bad == []
     tree = ast.parse("from ..verify import x\n")

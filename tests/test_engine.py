@@ -246,7 +246,7 @@ def dense500():
     """A 500-sphere K0 specimen (d = 1.8 mm, E = 1e9, sigma_z = 100 kPa), cached in build/."""
     path = CACHE / "dense500.npz"
     if not path.exists():
-        from studies.prepare import make_specimen
+        from studies.specimen.prepare import make_specimen
         CACHE.mkdir(parents=True, exist_ok=True)
         sim, _ = make_specimen(n=500, seed=1, quiet=True)
         np.savez(path, positions_m=sim.positions_m, radii_m=np.asarray(sim.radii_m), cell_H_m=sim.cell_H_m)

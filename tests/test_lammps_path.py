@@ -1,5 +1,5 @@
-"""A campaign-1 path exported as a LAMMPS deck (studies.peers.lammps_path), run by Debian's lmp
-and read back into the campaign's time-series format (studies.peers.lammps_readback), against
+"""A campaign-1 path exported as a LAMMPS deck (studies.interop.lammps_path), run by Debian's lmp
+and read back into the campaign's time-series format (studies.interop.lammps_readback), against
 the same path on engine_ext from the same 400-sphere specimen with its springs at zero (a LAMMPS
 data file holds no contact history)."""
 import json
@@ -10,9 +10,9 @@ import pytest
 
 from studies.campaign1.config import run_config
 from studies.campaign1.paths import deformation_formula
-from studies.campaign1.run import run_path
-from studies.peers import lammps_path
 from studies.campaign1.report import _read_series, gather
+from studies.campaign1.run import run_path
+from studies.interop import lammps_path
 
 pytestmark = pytest.mark.skipif(shutil.which("lmp") is None, reason="lmp not found (Debian package lammps)")
 

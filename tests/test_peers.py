@@ -1,10 +1,10 @@
-"""The peer engines through studies.peers: LAMMPS (the verify cross-check) and LIGGGHTS, on the
+"""The peer engines through studies.interop: LAMMPS (the verify cross-check) and LIGGGHTS, on the
 real Debian executables (scripts/setup.sh installs them)."""
 import numpy as np
 import pytest
 
 import engine_ext as ee
-from studies.peers import lammps, liggghts
+from studies.interop import lammps, liggghts
 
 MAT = dict(young_Pa=1e9, density_kg_m3=2650.0, mu=0.5, mu_rolling=0.3, restitution=0.3)
 needs_lmp = pytest.mark.skipif(not lammps.lammps_available(), reason="lmp not installed (apt-get install lammps)")

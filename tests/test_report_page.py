@@ -1,4 +1,4 @@
-"""The report page (studies.report_page) in a real browser: Debian's chromium, headless, loads
+"""The report page (studies.core.report_page) in a real browser: Debian's chromium, headless, loads
 the page, its self-check records errors and each figure's size, and a screenshot is drawn."""
 import html
 import json
@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from studies import report_page as R
+from studies.core import report_page as R
 
 CHROMIUM = shutil.which("chromium")
 

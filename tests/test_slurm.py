@@ -1,4 +1,4 @@
-"""Campaign tables on a real Slurm (studies.slurm): a one-node Slurm is started on this machine
+"""Campaign tables on a real Slurm (studies.cluster.slurm): a one-node Slurm is started on this machine
 by scripts/slurm_local.sh (munge, slurmctld, slurmd). A two-row tiny campaign-1 table is
 submitted as a job array with its summary job; one task is requeued mid-run (Slurm sends it
 SIGTERM), resumes from its checkpoint and ends bitwise equal to an uninterrupted run.
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from studies import slurm
+from studies.cluster import slurm
 
 ROOT = Path(__file__).resolve().parents[1]
 TABLE = """# tiny campaign 1 for tests/test_slurm.py
@@ -141,13 +141,13 @@ def test_bad_submissions_are_refused_with_the_reason(tmp_path, monkeypatch):
 
 def test_requests_are_estimated_from_a_measured_run(tmp_path, monkeypatch):
     """No --time or --mem: the request of a campaign-1 row comes from the throughput an earlier run
-    in the row's out folder measured (studies.slurm_estimate). The estimated steps are the run's
+    in the row's out folder measured (studies.cluster.slurm_estimate). The estimated steps are the run's
     own (dt from Eq. 3.23 re-derived, within 1e-9), and the time asked for covers the measured run
     of the same row with the margin: measured <= request <= 2 x measured + 15 min + rounding.
     Needs no Slurm (a dry run). The estimator also searches the repository's results/campaign1,
     which holds whatever this machine has run; it is pointed at an empty repository here, so that
     the row's own run is the only measurement."""
-    from studies import slurm_estimate
+    from studies.cluster import slurm_estimate
     from studies.campaign1.config import run_config
     monkeypatch.setattr(slurm_estimate, "ROOT", tmp_path / "empty_repo")
     from studies.campaign1.run import run_path

@@ -16,7 +16,7 @@ import pytest
 
 from studies import specimen as S
 from studies.specimen import SpecimenCache
-from studies.specimen_io import SpecimenFileError, load_specimen
+from studies.specimen.format import SpecimenFileError, load_specimen
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = "/usr/bin/python3"
@@ -208,7 +208,7 @@ def test_cli_quick_and_vtk(built, cache, tmp_path):
     r = subprocess.run([PY, "-m", "studies.specimen", "vtk", str(out), str(tmp_path / "v")], cwd=REPO,
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    from studies.vtk_export import read_legacy_vtk
+    from studies.interop.vtk_export import read_legacy_vtk
     v = read_legacy_vtk(str(tmp_path / "v_spheres.vtk"))
     assert len(v["points"]) == N
     # quick_specimen: made on first use under <cache>/quick, then returned without a rebuild

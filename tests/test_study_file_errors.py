@@ -14,7 +14,7 @@ SCRIPT = str(ROOT / "studies" / "rayleigh.py")
 
 @pytest.fixture(scope="module")
 def specimen(tmp_path_factory):
-    from studies import prepare
+    from studies.specimen import prepare
     from studies import specimen as S
     from studies.campaign1.config import CAMPAIGN as C
     sim, _ = prepare.make_specimen(n=120, diameter_m=C.diameter_m, young_Pa=C.young_Pa, density_kg_m3=C.density_kg_m3,

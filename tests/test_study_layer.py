@@ -1,5 +1,5 @@
-"""The shared study layer: the generic runner (studies/runner.py), the one contact-history
-transfer (studies/history_transfer.py) and the specimen cache object. Real engine runs,
+"""The shared study layer: the generic runner (studies/core/runner.py), the one contact-history
+transfer (studies/specimen/history.py) and the specimen cache object. Real engine runs,
 small and fast (a gas of 8 spheres; a 200-particle specimen made once, about 5 s)."""
 import math
 import warnings
@@ -9,11 +9,11 @@ import pytest
 
 import engine_ext as ee
 from engine_ext import state_io
-from studies import runner
-from studies.history_transfer import history_from_state, state_with_history
-from studies.parameters import campaign
+from studies.core import runner
+from studies.core.parameters import campaign
 from studies.specimen import SpecimenCache
-from studies.specimen_io import ContactHistory, Specimen
+from studies.specimen.format import ContactHistory, Specimen
+from studies.specimen.history import history_from_state, state_with_history
 
 C1 = campaign(1)
 

@@ -111,7 +111,7 @@ def test_stiff_wall_and_polydisperse_timestep():
 
 def test_no_contacts_measures_finite():
     """A contact-free (liquefied) state: no division by zero anywhere."""
-    from studies.prepare import random_cloud
+    from studies.specimen.prepare import random_cloud
     x, r, H = random_cloud(40, ec.R_M, solid_fraction=0.05, seed=1)
     sim = ee.simulation(x, r, H, material=ec.material(), options=ec.options())
     sim.run(5)

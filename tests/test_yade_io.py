@@ -1,4 +1,4 @@
-"""YADE round trip of specimen files (studies.yade_io), against the real YADE 2023.02a.
+"""YADE round trip of specimen files (studies.interop.yade_io), against the real YADE 2023.02a.
 
 Each YADE part runs in its own subprocess (YADE's Omega is a process-wide singleton):
   A. `yade -n -x`: a ~200-sphere periodic packing (makeCloud), a triclinic cell, random
@@ -19,7 +19,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from studies.specimen_io import load_specimen
+from studies.specimen.format import load_specimen
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PY = "/usr/bin/python3"
@@ -31,7 +31,7 @@ SCRIPT_A = textwrap.dedent(r"""
     import numpy as np
     import yade
     from yade import O, pack, utils, Matrix3, Vector3
-    from studies.yade_io import specimen_from_yade
+    from studies.interop.yade_io import specimen_from_yade
     out = sys.argv[1]
     sp = pack.SpherePack()
     n = sp.makeCloud(minCorner=(0, 0, 0), maxCorner=(0.01, 0.01, 0.01), rMean=0.0007, rRelFuzz=0.2,
@@ -68,8 +68,8 @@ SCRIPT_A = textwrap.dedent(r"""
 
 SCRIPT_B = textwrap.dedent(r"""
     import sys
-    from studies.yade_io import import_yade, specimen_to_yade, specimen_from_yade
-    from studies.specimen_io import load_specimen
+    from studies.interop.yade_io import import_yade, specimen_to_yade, specimen_from_yade
+    from studies.specimen.format import load_specimen
     yade = import_yade()          # plain /usr/bin/python3: adds the Debian yade path
     from yade import O
     import numpy as np
@@ -93,8 +93,8 @@ SCRIPT_B = textwrap.dedent(r"""
 SCRIPT_C = textwrap.dedent(r"""
     import sys, json
     import numpy as np
-    from studies.yade_io import import_yade, specimen_to_yade, specimen_from_yade
-    from studies.specimen_io import Specimen
+    from studies.interop.yade_io import import_yade, specimen_to_yade, specimen_from_yade
+    from studies.specimen.format import Specimen
     yade = import_yade()
     from yade import O
     rng = np.random.default_rng(1)
@@ -207,7 +207,7 @@ def test_yade_walls_and_mixed_cells(tmp_path):
 
 def test_import_path_documented():
     """From plain /usr/bin/python3, import_yade() makes `from yade import O` work."""
-    code = "from studies.yade_io import import_yade; " \
+    code = "from studies.interop.yade_io import import_yade; " \
            "y = import_yade(); from yade import O, utils; print('OK', y.config.version)"
     out = _run([PY, "-c", code], cwd=REPO)
     assert "OK 2023.02a" in out

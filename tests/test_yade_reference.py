@@ -1,4 +1,4 @@
-"""Tests of the YADE reference side (studies/yade_reference.py, studies/yade_runner.py,
+"""Tests of the YADE reference side (studies/interop/yade_reference.py, studies/interop/yade_runner.py,
 verify/yade_collisions.py, verify/yade_crossengine.py). They run the real YADE in subprocesses
 (never mocked) and are skipped only when `yade` is not installed. Total well under 60 s on a
 2-core machine (about 25 s measured).
@@ -13,9 +13,9 @@ import pytest
 
 pytestmark = pytest.mark.skipif(shutil.which("yade") is None, reason="yade is not installed")
 
-from studies import yade_reference as yr  # noqa: F401  (importable without YADE: pure python at import time)
-from studies.yade_runner import (run_yade_script, run_yade_cyclic_shear, run_yade_dump1,
-                                 make_test_packing, YadeRunError)
+from studies.interop import yade_reference as yr  # noqa: F401  (importable without YADE: pure python at import time)
+from studies.interop.yade_runner import (run_yade_script, run_yade_cyclic_shear, run_yade_dump1, make_test_packing,
+                                         YadeRunError)
 
 E = 1.0e9
 R = 0.9e-3
@@ -74,7 +74,7 @@ def test_mapping_equal_spheres(tmp_path):
 
 ROLL_SCRIPT = textwrap.dedent(r"""
     import sys, json, math
-    from studies import yade_reference as yr
+    from studies.interop import yade_reference as yr
     import yade
     from yade import utils
     O = yade.Omega()
@@ -260,7 +260,7 @@ def test_shear_cycle_records(small_packing):
 
 def test_runner_error_has_stderr(tmp_path):
     bad = tmp_path / "bad.py"
-    bad.write_text("from studies import yade_reference as yr\n"
+    bad.write_text("from studies.interop import yade_reference as yr\n"
                    "yr.remove_own_tmpdir()\nraise RuntimeError('deliberate failure 12345')\n")
     with pytest.raises(YadeRunError) as ei:
         run_yade_script(str(bad), [], threads=1, timeout_s=60)

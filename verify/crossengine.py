@@ -4,7 +4,7 @@ Same equal-sphere specimen (the cached verify specimen, d = 1.8 mm, E = 1 GPa), 
 (restitution 1 -> eta = 0; YADE's CohFrictMat has none) and no numerical damping on either
 side, k_n = E d/2, k_t = r_k k_n (r_k = 1), k_r = R_r^2 k_t, rolling limit mu_r R_r F_n
 (YADE: poisson = r_k, alphaKr = 0.25, etaRoll = mu_r/2, twist 'split'; see
-studies/yade_reference.py), mu = 0.5, mu_r = 0.3, the same dt.
+studies/interop/yade_reference.py), mu = 0.5, mu_r = 0.3, the same dt.
 
 1. First step: both engines start from identical positions, velocities and spins (the
    specimen's, plus seeded random velocities ~1 mm/s and spins ~1 rad/s so that the

@@ -1,6 +1,6 @@
 """Cross-check: engine_ext against LAMMPS (GRANULAR, Debian's lmp), as crossengine does against YADE.
 
-The deck comes from studies.peers.lammps (the bench's mapping). This check re-derives the
+The deck comes from studies.interop.lammps (the bench's mapping). This check re-derives the
 constants it must hold from the thesis's equations (k_n = E d / 2 for equal spheres,
 Eq. 3.7-3.8; the dashpot rate eta_n0 = 2 eta sqrt(k_n / m*), Eq. 3.10-3.11, with eta from
 Eq. 3.12 inverted by verify.restitution_theory) and compares the two engines:
@@ -12,7 +12,7 @@ Eq. 3.12 inverted by verify.restitution_theory) and compares the two engines:
 
 - One cycle (part "cycle"): constant-volume simple shear x += gamma0 sin(2 pi f t) z from the
   same specimen at rest, no dashpot (restitution 1), on engine_ext (StrainPath gzx) and on
-  LAMMPS with the imposed field in the contact velocities (studies.peers.lammps.cycle_deck:
+  LAMMPS with the imposed field in the contact velocities (studies.interop.lammps.cycle_deck:
   `remap v`, the streaming profile and its d/dt as a force). Under the bench's `remap x` the
   contact velocities would hold only the peculiar part, so LAMMPS's tangential springs would not
   see the shear at all. `cycle_max_rel_deviatoric_stress_diff` = max_t |s_ee - s_lmp|_F /
@@ -44,7 +44,7 @@ def expected_constants(d_m, young_Pa=ec.E_PA, rho=ec.RHO, restitution=RESTITUTIO
 
 
 def first_step(kind="quick"):
-    from studies.peers import lammps
+    from studies.interop import lammps
     base, info = ec.specimen(kind)
     x, r, H = np.asarray(base.positions_m), np.asarray(base.radii_m, float), np.asarray(base.cell_H_m)
     e = ec.ee()
@@ -72,7 +72,7 @@ def first_step(kind="quick"):
 
 @register("crosslammps", description="engine_ext against LAMMPS (pair_style granular): the first step")
 def crosslammps(quick):
-    from studies.peers.lammps import LAW_DIFFERENCES, lammps_available
+    from studies.interop.lammps import LAW_DIFFERENCES, lammps_available
     if not lammps_available():
         raise RuntimeError("lmp not found (Debian package lammps; scripts/setup.sh installs it)")
     fs = first_step("quick" if quick else "full")
@@ -91,7 +91,7 @@ def crosslammps(quick):
           f"with LAMMPS's to {fs['first_step_max_rel_force_diff']:.1e} of the largest force, the stress to "
           f"{fs['first_step_max_rel_stress_diff']:.1e} (sigma_zz {fs['stress_kPa_engine'][2]:.3f} kPa both); "
           "the deck's k_n and dashpot rate are those of Eq. 3.7-3.12 to round-off.", "",
-          "Where LAMMPS's law differs from the thesis's (studies/peers/lammps.py):", "",
+          "Where LAMMPS's law differs from the thesis's (studies/interop/lammps.py):", "",
           "| term | thesis / engine_ext | LAMMPS |", "|---|---|---|"]
     md += [f"| {t} | {a} | {b} |" for t, a, b in LAW_DIFFERENCES]
     return dict(figures=fs, assertions=asserts, markdown="\n".join(md))
@@ -108,7 +108,7 @@ def _frob(A):
 def shear_cycle(rolling=True, gamma0=0.005, frequency_hz=50.0, samples=100, kind="quick"):
     """Stress paths (compression-positive, Pa) of engine_ext, engine_ext from perturbed positions,
     and LAMMPS over one cycle; the relative deviatoric differences over the cycle and its first 2 %."""
-    from studies.peers import lammps
+    from studies.interop import lammps
     base, _ = ec.specimen(kind)
     x, r, H = np.asarray(base.positions_m), np.asarray(base.radii_m, float), np.asarray(base.cell_H_m)
     e = ec.ee()
@@ -144,7 +144,7 @@ def shear_cycle(rolling=True, gamma0=0.005, frequency_hz=50.0, samples=100, kind
 
 @register("crosslammps", part="cycle", description="engine_ext against LAMMPS: one constant-volume shear cycle")
 def crosslammps_cycle(quick):
-    from studies.peers.lammps import lammps_available
+    from studies.interop.lammps import lammps_available
     if not lammps_available():
         raise RuntimeError("lmp not found (Debian package lammps; scripts/setup.sh installs it)")
     on, off = shear_cycle(rolling=True), shear_cycle(rolling=False)

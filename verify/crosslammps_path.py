@@ -1,5 +1,5 @@
 """Cross-check: a campaign-1 path on engine_ext against the same path exported to LAMMPS
-(studies.peers.lammps_path), one cycle at full amplitude on the quick specimen, with the law's
+(studies.interop.lammps_path), one cycle at full amplitude on the quick specimen, with the law's
 differing terms switched off in both engines one after another.
 
 Both start from the deck's own specimen (read back from its data file) with every spring at
@@ -45,7 +45,7 @@ def _stress(series):
 
 
 def _engine_stress(deck, steps, perturb=0.0):
-    from studies.peers.lammps_path import engine_simulation
+    from studies.interop.lammps_path import engine_simulation
     sim = engine_simulation(deck, 1, perturb)
     out = []
     for st in steps:
@@ -56,7 +56,7 @@ def _engine_stress(deck, steps, perturb=0.0):
 
 
 def path_variant(cfg, tmp, rolling=True, twisting=True, mu=None):
-    from studies.peers import lammps_path
+    from studies.interop import lammps_path
     from studies.campaign1.report import _read_series
     deck = Path(tmp) / f"deck_{int(rolling)}{int(twisting)}_{mu}"
     lammps_path.export(cfg, deck, cycles=1.0, rolling=rolling, twisting=twisting, mu=mu)
@@ -80,7 +80,7 @@ def path_variant(cfg, tmp, rolling=True, twisting=True, mu=None):
 @register("crosslammps", part="path", description="a campaign-1 path on engine_ext against its exported LAMMPS deck")
 def crosslammps_path(quick):
     from studies.campaign1.config import run_config
-    from studies.peers.lammps import lammps_available
+    from studies.interop.lammps import lammps_available
     if not lammps_available():
         raise RuntimeError("lmp not found (Debian package lammps; scripts/setup.sh installs it)")
     n = 400 if quick else 2000
@@ -111,5 +111,5 @@ def crosslammps_path(quick):
            "carry more moment. Rolling off as well changes little more. Without Coulomb sliding (mu = 1e3) the "
            "difference grows: the uncapped tangential springs grow large, and the engines carry them differently "
            "through the rearrangement (LAMMPS projects and rescales, engine_ext rotates rigidly; "
-           "studies.peers.lammps.LAW_DIFFERENCES)."]
+           "studies.interop.lammps.LAW_DIFFERENCES)."]
     return dict(figures=figs, assertions=asserts, markdown="\n".join(md))

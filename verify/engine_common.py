@@ -110,7 +110,7 @@ def write_packing_npz(sim, path, with_velocities=True):
 # cached specimens
 # ------------------------------------------------------------------------------------
 SPECIMENS = {
-    # made by studies.prepare.make_specimen (isotropic compaction at mu 0.1, then K0 to 100 kPa
+    # made by studies.specimen.prepare.make_specimen (isotropic compaction at mu 0.1, then K0 to 100 kPa
     # with mu 0.5, mu_r 0.3, restitution 0.3): the specimen of the verify checks
     "quick": dict(maker="make_specimen", n=300, seed=1, target_Pa=1e5),
     "full": dict(maker="make_specimen", n=500, seed=1, target_Pa=1e5),
@@ -122,7 +122,7 @@ SPECIMEN_LAW = dict(E=E_PA, rho=RHO, d=D_M, mu=0.5, mu_rolling=0.3, restitution=
 
 
 def _fast_iso(n, seed, target_Pa, radii=None):
-    from studies.prepare import consolidate, random_cloud
+    from studies.specimen.prepare import consolidate, random_cloud
     e = ee()
     x, r, H = random_cloud(n, R_M if radii is None else radii, solid_fraction=0.30, seed=seed)
     sim = e.simulation(x, r, H, material=material(mu=0.1, mu_rolling=0.3),
@@ -139,7 +139,7 @@ def _fast_iso(n, seed, target_Pa, radii=None):
 
 def _make(spec):
     if spec["maker"] == "make_specimen":
-        from studies.prepare import make_specimen
+        from studies.specimen.prepare import make_specimen
         sim, rec = make_specimen(n=spec["n"], diameter_m=D_M, young_Pa=E_PA, density_kg_m3=RHO,
                                  mu=SPECIMEN_LAW["mu"], mu_rolling=SPECIMEN_LAW["mu_rolling"],
                                  restitution=SPECIMEN_LAW["restitution"], target_Pa=spec["target_Pa"],

@@ -102,7 +102,7 @@ def jammed_packing(mu, mu_r, n=300, p_Pa=2e4, seed=3, relax=50, rate=20.0, max_s
     rol = mu_r > 0
 
     def make():
-        from studies.prepare import random_cloud
+        from studies.specimen.prepare import random_cloud
         x, r, H = random_cloud(n, ec.R_M, solid_fraction=0.30, seed=seed)
         sim = e.simulation(x, r, H, material=ec.material(mu=mu, mu_rolling=mu_r),
                            options=ec.options(rolling=rol, twisting=rol, local_damping=0.3))

@@ -91,7 +91,7 @@ def stiff_wall(ratio=100.0, N=15):
 
 
 def polydisperse(n=150, ratio=3.0, steps=40000, seed=4):
-    from studies.prepare import random_cloud
+    from studies.specimen.prepare import random_cloud
     e = ec.ee()
     rng = np.random.default_rng(seed)
     rmin = 0.5 * ec.R_M

@@ -159,9 +159,9 @@ def check_theory(quick=False):
     used_I, used_rate, used_limits = studies_inertial_check()
     asserts = [
         assertion("I(Eq. 3.33)/I(Eq. 3.32) - sqrt(π/6)", r - SQRT_PI_OVER_6, 1e-14),
-        assertion("campaign I, Eq. 3.32 and 3.33 (studies.inertial) vs this derivation (max rel.)", used_I, 1e-14),
-        assertion("campaign max strain rates (studies.inertial) vs this derivation (max rel.)", used_rate, 1e-14),
-        assertion("campaign limits (studies.inertial) - (1e-3, 2.5e-3) (max abs.)", used_limits, 0.0),
+        assertion("campaign I, Eq. 3.32 and 3.33 (studies.physics.inertial) vs this derivation (max rel.)", used_I, 1e-14),
+        assertion("campaign max strain rates (studies.physics.inertial) vs this derivation (max rel.)", used_rate, 1e-14),
+        assertion("campaign limits (studies.physics.inertial) - (1e-3, 2.5e-3) (max abs.)", used_limits, 0.0),
         assertion("I at the campaign-2 max rate - 2.5e-3",
                   inertial_number_eq332(g, C2["d_m"], C2["rho"], 1e5) - I_LIMIT_PT, 1e-15),
     ]
@@ -198,10 +198,10 @@ I > 2.5e-3):
 
 
 def studies_inertial_check():
-    """The inertial numbers and rate limits the studies run on (studies.inertial, the code
+    """The inertial numbers and rate limits the studies run on (studies.physics.inertial, the code
     under test) against this module's formulas: (max rel. deviation of I, max rel. deviation
     of the max strain rate, max abs. deviation of the two limits from 1e-3 and 2.5e-3)."""
-    from studies import inertial as used
+    from studies.physics import inertial as used
 
     cases = [(15.08, C1["d_m"], C1["rho"], 1e5), (0.1, C2["d_m"], C2["rho"], 1e5), (3.7, 1e-3, 2000.0, 250.0)]
     dev_I = dev_rate = 0.0

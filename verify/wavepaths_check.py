@@ -46,9 +46,9 @@ def check_theory(quick=False):
         assertion("SH reference increment vs 4γ/√3 (rel.)",
                   s["sh_reference_increment_per_cycle"] / s["sh_reference_increment_exact"] - 1,
                   1e-12),
-        assertion("campaign amplitudes (studies.wavepaths): closed-form increment vs SH's 4γ/√3 (max rel.)",
+        assertion("campaign amplitudes (studies.physics.wavepaths): closed-form increment vs SH's 4γ/√3 (max rel.)",
                   used_dev, 1e-7),
-        assertion("campaign phases (studies.wavepaths) vs this path definition (max abs. strain diff.)",
+        assertion("campaign phases (studies.physics.wavepaths) vs this path definition (max abs. strain diff.)",
                   phase_dev, 1e-15),
     ]
     amp_rows = []
@@ -115,11 +115,11 @@ RSN = 0.25 row (0.489 %, 0.122 %) inverted.
 
 
 def studies_amplitudes_check(gamma_sh=0.01, n_samples=400):
-    """The amplitudes and phases campaign 1 runs on (studies.wavepaths, the code under test),
+    """The amplitudes and phases campaign 1 runs on (studies.physics.wavepaths, the code under test),
     checked by this module's own derivation: (max relative deviation of their exact per-cycle
     increment (elliptic-integral closed form) from SH's 4γ/√3, max absolute difference between
     their one-cycle strain series and path_series of this module)."""
-    from studies import wavepaths as used
+    from studies.physics import wavepaths as used
 
     ref = 4.0 * gamma_sh / math.sqrt(3.0)
     keys = PATH_KEYS + ("Love_AR2.5", "Rayleigh_RSN0.5")

@@ -30,7 +30,7 @@ import math
 import os
 import sys
 
-from studies.yade_host import in_yade
+from studies.core.yade_host import in_yade
 
 EN_LIST = (0.05, 0.1, 0.3, 0.5, 0.7, 0.9, 0.99)
 DT_DEFS = (("tc/N", 15), ("tc/N", 30), ("tc/N", 100), ("tc/N", 1000), ("eq3.23", 15), ("eq3.23", 100))
@@ -323,7 +323,7 @@ def run_collision_table(en_list=EN_LIST, configs=tuple(CONFIGS), dt_defs=DT_DEFS
     en_target, dt_def, N, dt_s, en_measured (mean over phases), en_min, en_max, rel_error,
     kn_yade, cn_yade, en_continuous_yade_cn, ...). Writes out_json if given."""
     import tempfile
-    from studies.yade_runner import run_yade_script, YadeRunError
+    from studies.interop.yade_runner import run_yade_script, YadeRunError
     p = dict(params)
     p.update({"en_list": list(en_list), "configs": list(configs), "phases": list(phases),
               "dt_defs": [[str(k), int(n)] for k, n in dt_defs]})

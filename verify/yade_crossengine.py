@@ -10,7 +10,7 @@ One file, two roles:
         canonical_contacts(d) -> dict of arrays, pairs ordered i < j, forces on j, moment on i
 
 step1: one step from the packing's positions, velocities and spins, velGrad = 0, CohFrictMat with
-the thesis mapping (studies/yade_reference.py), NewtonIntegrator damping 0. Per real interaction:
+the thesis mapping (studies/interop/yade_reference.py), NewtonIntegrator damping 0. Per real interaction:
 id1, id2, cellDist, normal (id1 -> id2), penetrationDepth_m, contact_point_m, Fn_N, Fs_N (force
 ON id2; id1 gets -(Fn+Fs)), moment_on_id1_Nm (rolling + twisting couple on id1; id2 gets the
 opposite), kn, ks, kr, ktw; and per body force_N, torque_Nm (totals of the step), pos/vel/angvel
@@ -32,8 +32,8 @@ import sys
 
 import numpy as np
 
-from studies import yade_reference as _yr  # pure python at import time
-from studies.yade_host import in_yade
+from studies.core.yade_host import in_yade
+from studies.interop import yade_reference as _yr  # pure python at import time
 
 STRESS_CONVENTION = _yr.STRESS_CONVENTION
 
@@ -117,7 +117,7 @@ def _inside_main(argv):
 # ----------------------------------------------------------------------------------------
 def _launch(mode, packing_npz, out_npz, params, threads, timeout_s):
     import tempfile
-    from studies.yade_runner import run_yade_script, YadeRunError
+    from studies.interop.yade_runner import run_yade_script, YadeRunError
     with tempfile.TemporaryDirectory(prefix="yade_xe_") as td:
         pj = os.path.join(td, "params.json")
         js = os.path.join(td, "summary.json")
@@ -139,7 +139,7 @@ def _launch(mode, packing_npz, out_npz, params, threads, timeout_s):
 
 def yade_one_step_contacts(packing_npz, out_npz=None, params=None, threads=1, timeout_s=600):
     """One YADE step (CohFrictMat, thesis mapping, velGrad 0); returns the per-contact and
-    per-body arrays (see module doc). params: studies.yade_reference.DEFAULTS keys (young,
+    per-body arrays (see module doc). params: studies.interop.yade_reference.DEFAULTS keys (young,
     poisson=r_k, density, mu, mu_r, dt or dt_N, twist)."""
     return _launch("step1", packing_npz, out_npz, params, threads, timeout_s)
 

@@ -2,7 +2,7 @@
 strain path (each wall a face of the deformed box; the particles are not carried by the affine
 field, the walls push them).
 
-- The box specimen: studies.prepare.make_specimen in a box of six cell-face walls (E_b =
+- The box specimen: studies.specimen.prepare.make_specimen in a box of six cell-face walls (E_b =
   1e9 Pa, frictionless): a random cloud, isotropic compaction with mu = 0.1 to 50 kPa, then
   K0 (lateral faces fixed, the top face's servo on p') to 100 kPa with the study friction. Its
   void ratio is whatever that gives (the whole box, loose wall layers included); it is not
@@ -20,14 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from studies import prepare
 from studies import specimen as S
 from studies.campaign1.config import CAMPAIGN as C
 from studies.campaign1.config import layer_share
 from studies.campaign1.measures import INNER_CUBE
+from studies.core.runner import Column, log
 from studies.specimen import first_use
-from studies.runner import Column, log
+from studies.specimen import prepare
 
+# The name as first recorded in specimen provenance (and summaries' preparation): kept, though the
+# function now lives in studies.specimen.prepare.
 BOX_PROCEDURE = "studies.campaign1.box (studies.prepare.make_specimen in a box of six cell-face walls)"
 BOX_PROCEDURE_VERSION = 1
 PREP = dict(mu_compaction=0.1, target_Pa=C.target_Pa, k0_on_mean_stress=True, local_damping=0.2,

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from studies.runner import read_columns as read
+from studies.core.runner import read_columns as read
 
 
 def main(src, out):

@@ -7,7 +7,7 @@ not yet reached (a path that has not liquefied, a bound on the wrong side) is "n
 """
 from __future__ import annotations
 
-from studies import report_page as R
+from studies.core import report_page as R
 
 COMMANDS = ("/usr/bin/python3 -m studies.campaign1.thesis_search --size quick --e 0.79",
             "/usr/bin/python3 -m studies.campaign1.box_study delivered --size quick",

@@ -28,8 +28,8 @@ from engine_ext.atomic_io import atomic_write_text
 
 from studies.campaign1 import box_page, box_study, delivered
 from studies.campaign1.thesis_specimen import THESIS_EDGE_M
-from studies.parameters import THESIS
-from studies.runner import read_columns
+from studies.core.parameters import THESIS
+from studies.core.runner import read_columns
 
 OUT = box_study.OUT
 ESRR99_KPA = 1.0     # the measurement cube's p' below 1 kPa (ESRR 0.99): where the thesis's cube would read liquefaction

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from studies.fabric import deviator_fabric, principal_values_desc
+from studies.physics.fabric import deviator_fabric, principal_values_desc
 
 CUBE = ((0.05, 0.05, 0.05), (0.95, 0.95, 0.95))
 

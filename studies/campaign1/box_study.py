@@ -10,7 +10,7 @@ results/campaign1_box/.
 
 The specimens are studies.campaign1.thesis_search's; the runs are campaign 1's own runner with
 --specimen FILE (the box measures follow the file's six walls), so they checkpoint and resume
-as any campaign-1 run does, locally, under yade-batch or as a Slurm array (studies.slurm)."""
+as any campaign-1 run does, locally, under yade-batch or as a Slurm array (studies.cluster.slurm)."""
 from __future__ import annotations
 
 import argparse
@@ -21,11 +21,11 @@ from pathlib import Path
 from engine_ext.atomic_io import atomic_write_text
 
 from studies import REPO_ROOT as ROOT
-from studies import specimen_io
 from studies.campaign1 import delivered, thesis_search
 from studies.campaign1 import thesis_specimen as T
 from studies.campaign1.config import FAMILIES
 from studies.campaign1.paths import path_amplitudes, quick_frequency
+from studies.specimen import format as specimen_format
 
 E_LABELS = (0.79, 0.75)
 PATHS = [p for fam in ("sh", "love", "rayleigh") for p in FAMILIES[fam]]
@@ -67,7 +67,7 @@ def periodic_twin(size, label, cache=None, threads=1):
 
 def _load(path):
     from studies import specimen as S
-    spec = specimen_io.load_specimen(str(path))
+    spec = specimen_format.load_specimen(str(path))
     return spec, S.exact_state(path, spec)
 
 
@@ -103,7 +103,7 @@ def delivered_table(size, cache=None, paths=PATHS, labels=None, cycles=2, out=No
 TABLE_HEAD = """# Campaign 1 in the thesis's own specimen (issue 27), {size} size: {what}.
 # Written by `/usr/bin/python3 -m studies.campaign1.box_study tables --size {size}`; run with
 #   cd <repo> && yade-batch -j 2 {name} studies/rayleigh.py
-# (or /usr/bin/python3 -m studies.slurm submit {name} studies/rayleigh.py). A job stopped by
+# (or /usr/bin/python3 -m studies.cluster.slurm submit {name} studies/rayleigh.py). A job stopped by
 # max_wall keeps its checkpoint; running the table again resumes it. Columns: studies/tables/campaign1.table.
 """
 

@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 
 from studies import REPO_ROOT as ROOT
-from studies.campaign1.config import CAMPAIGN as C
 from studies.campaign1.config import BOUNDARIES, E_BASES, FAMILIES, PREPARATIONS, SPECIMEN_SEED, run_config
+from studies.campaign1.config import CAMPAIGN as C
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
-from studies.yade_host import entry, in_batch, in_yade, read_table_row, wait_if_batch
+from studies.core.yade_host import entry, in_batch, in_yade, read_table_row, wait_if_batch
 
 
 def build_parser(family=None):
@@ -131,7 +131,7 @@ def configs_from_args(args, family=None):
     return cfgs
 
 
-configs_of = configs_from_args    # the name every study CLI gives it (studies.slurm checks table rows so)
+configs_of = configs_from_args    # the name every study CLI gives it (studies.cluster.slurm checks table rows so)
 
 
 # the columns a yade-batch table may give, with their defaults (0 or '' keeps the mode's default)

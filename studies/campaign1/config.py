@@ -1,4 +1,4 @@
-"""Campaign 1's configuration: its parameter record (studies.parameters.campaign(1): particles,
+"""Campaign 1's configuration: its parameter record (studies.core.parameters.campaign(1): particles,
 law, p'0 = 100 kPa), the quick and reference modes, and the validated configuration of one
 path run (run_config), whose identity decides whether a checkpoint may be resumed."""
 from __future__ import annotations
@@ -8,12 +8,12 @@ import json
 
 from studies.campaign1.paths import (C, GAMMA_SH, LIQUEFACTION_P_PA, RAMP_CYCLES, REFERENCE_FREQUENCY_HZ,
                                      check_options, path_amplitudes, quick_frequency)
+from studies.physics.wavepaths import canonical_path, path_family, path_phases
 from studies.specimen.cache import DEFAULT_SPECIMENS
-from studies.wavepaths import canonical_path, path_family, path_phases
 
 CAMPAIGN = C
 STEPS_PER_CYCLE_N = 15.0        # Eq. 3.23: dt = pi / (2 N) sqrt(m*/k_n)
-# the summary's parameters.particles (one spelling per quantity, studies.parameters)
+# the summary's parameters.particles (one spelling per quantity, studies.core.parameters)
 PARTICLES = dict(diameter_m=C.diameter_m, density_kg_m3=C.density_kg_m3, young_Pa=C.young_Pa, poisson_nu=C.poisson_nu,
                  mu=C.mu, restitution=C.restitution, stiffness_ratio=C.stiffness_ratio, mu_rolling=C.mu_rolling,
                  wall_young_Pa=C.wall_young_Pa, p0_Pa=C.target_Pa, steps_per_cycle_N=STEPS_PER_CYCLE_N)
@@ -47,12 +47,12 @@ PREPARATIONS = ("k0_search", "slow")   # studies.specimen.PREPARATIONS: the defa
 # it, for its whole box of six walls, 25 d wide, loose wall layers included; the periodic specimen
 # is made at that box's interior e. 'specimen': the periodic specimen's own e.
 E_BASES = ("thesis_box", "specimen")
-# The wall layer measured on this project's box specimen (studies/campaign1_fidelity.py, section
+# The wall layer measured on this project's box specimen (studies/campaign1/fidelity.py, section
 # wall_layers; results/campaign1_fidelity/matrix.json): within 2 d of a wall, where the layering
 # against the flat walls has died out, the solid fraction is 0.0558 below the interior's. Carried to
 # the thesis's 10 mm box of 0.4 mm spheres (25 d), whose layer is 40.7 % of its volume.
 WALL_LAYER = dict(cut_d=2.0, solid_fraction_deficit=0.0558, box_d=25.0,
-                  source="studies/campaign1_fidelity.py wall_layers, cut 2 d, box specimen c1box_n2000_s0")
+                  source="studies/campaign1/fidelity.py wall_layers, cut 2 d, box specimen c1box_n2000_s0")
 
 
 def layer_share(cut_d, side_d):

@@ -22,7 +22,7 @@ import numpy as np
 from engine_ext.atomic_io import atomic_write_text
 
 from studies.campaign1.measures import ROSE_PLANES, collapse_index
-from studies.fabric import axis_angle_deg, major_direction
+from studies.physics.fabric import axis_angle_deg, major_direction
 
 TENSORS = ("sigma", "eps", "Phi", "d_sigma", "d_eps", "d_Phi")
 

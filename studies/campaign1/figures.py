@@ -5,10 +5,10 @@ from pathlib import Path
 
 import numpy as np
 
-from studies import inertial
 from studies.campaign1 import directions
 from studies.campaign1.measures import COL, ROSE_BIN_DEG, ROSE_PLANES
 from studies.campaign1.paths import I_LIMIT
+from studies.physics import inertial
 
 
 def _fig(w=6.0, h=4.2, **kw):

@@ -24,7 +24,7 @@ from engine_ext.atomic_io import atomic_write_text
 from studies import specimen as S
 from studies.campaign1 import box_study
 from studies.campaign1.config import CAMPAIGN as C
-from studies.runner import log
+from studies.core.runner import log
 from studies.specimen.procedure import DEFAULT_PROCEDURE, stress_summary, void_ratio
 
 PROCEDURE = "studies.campaign1.k0_twin (periodic twin, then sigma_z and p' servos in turn to the box cube's K0)"
@@ -40,7 +40,7 @@ def stress_state(sim) -> dict:
 def match_k0(sim, K0_target: float, p_target_Pa: float = 1e5, tolerance: float = TOLERANCE,
              max_rounds: int = MAX_ROUNDS, quiet: bool = False) -> dict:
     """Servos sigma_z, then p' by the lateral strains, in turn, until both hold (see module doc)."""
-    from studies.prepare import consolidate
+    from studies.specimen.prepare import consolidate
     if not 0.2 <= K0_target <= 2.0:
         raise ValueError(f"K0_target = {K0_target}: allowed [0.2, 2]")
     sz_target = 3.0 * p_target_Pa / (1.0 + 2.0 * K0_target)

@@ -7,9 +7,9 @@ import math
 import numpy as np
 
 from studies.campaign1.config import CAMPAIGN as C
-from studies.fabric import (ROSE_BIN_DEG, ROSE_PLANES, deviator_fabric, principal_values_desc, rose,  # noqa: F401
-                            shear_rate_of, von_mises)
-from studies.runner import Column, column_index
+from studies.core.runner import Column, column_index
+from studies.physics.fabric import (ROSE_BIN_DEG, ROSE_PLANES, deviator_fabric, principal_values_desc,  # noqa: F401
+                                    rose, shear_rate_of, von_mises)
 
 # rose snapshots: cycle positions (0 = before loading; 0.25..1 = 1st cycle, 10.25..11 = 11th)
 ROSE_CYCLES = (0.0, 0.25, 0.5, 0.75, 1.0, 10.25, 10.5, 10.75, 11.0)
@@ -124,7 +124,7 @@ def interior_void_ratio(sim, cube=None):
 
 
 def rose_data(sim):
-    """The contact-normal roses of all contacts (studies.fabric.rose)."""
+    """The contact-normal roses of all contacts (studies.physics.fabric.rose)."""
     c = sim.contacts()
     return rose(c["normal"], c["normal_force_N"])
 

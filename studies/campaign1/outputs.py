@@ -84,7 +84,7 @@ def summary(cfg, rows, pt, stop, p0_Pa, e_spec, warn_e, sim, wall, spec_path, sp
                        "gamma_sh": cfg["gamma_sh"], "ramp_cycles": cfg["ramp_cycles"],
                        "liquefaction_p_Pa": cfg["liquefaction_p_Pa"], "max_cycles": cfg["max_cycles"],
                        "max_time_s": cfg["max_time_s"], "output_interval_s": cfg["output_interval_s"],
-                       "threads": cfg["threads"], "amplitude_rule": "studies.wavepaths.equal_strain_amplitudes",
+                       "threads": cfg["threads"], "amplitude_rule": "studies.wavepaths.equal_strain_amplitudes",  # as first recorded
                        "inertial_limit": I_LIMIT},
         "engine_version": ee.__version__,
         "conventions": "stresses and normal strains compression-positive; SI",
@@ -167,7 +167,7 @@ phases {json.dumps(cfg['phases_rad'])} rad, ramp over {cfg['ramp_cycles']:g} cyc
 p' < {cfg['liquefaction_p_Pa'] / 1e3:g} kPa or after {cfg['max_cycles']:g} cycles. Result: stop reason
 **{summary['stop_reason']}**, liquefied = {summary['liquefied']}.
 {'' if summary['e_warning'] is None else chr(10) + '**Note:** ' + summary['e_warning'] + '.' + chr(10)}{scal}
-Written by `studies/campaign1/` (on `studies/runner.py`). Units SI unless a name says kPa. **Stresses and normal
+Written by `studies/campaign1/` (on `studies/core/runner.py`). Units SI unless a name says kPa. **Stresses and normal
 strains are compression-positive.** Shear strains are displacement-gradient components
 (γ_xy: u_y along x; γ_yz: u_y along z; γ_zx: u_x along z), relative to the consolidated cell.
 

@@ -1,5 +1,5 @@
 """Campaign 1's strain paths on the engine: amplitudes by the equal-eps*_eqv rule
-(studies.wavepaths), the inertial-number limit on the loading frequency (studies.inertial,
+(studies.physics.wavepaths), the inertial-number limit on the loading frequency (studies.physics.inertial,
 Eq. 3.32 at p' = 100 kPa), and the engine controller that prescribes
 F(t) = [[exp(a), 0, g_zx], [g_xy, 1, g_yz], [0, 0, exp(-a)]] relative to the consolidated cell
 (a = eps_z = -eps_x, compression-positive log strain; the g's displacement-gradient shears)."""
@@ -11,9 +11,9 @@ import numpy as np
 
 import engine_ext as ee
 
-from studies import inertial, wavepaths
-from studies.parameters import campaign
-from studies.wavepaths import PATH_KEYS, canonical_path, path_phases  # noqa: F401  (PATH_KEYS: the path API)
+from studies.core.parameters import campaign
+from studies.physics import inertial, wavepaths
+from studies.physics.wavepaths import PATH_KEYS, canonical_path, path_phases  # noqa: F401  (PATH_KEYS: the path API)
 
 C = campaign(1)                 # particles, law and the consolidation stress p'0 = C.target_Pa
 GAMMA_SH = 0.01                 # SH maximum shear strain (fraction): sets every path's amplitudes
@@ -25,7 +25,7 @@ REFERENCE_FREQUENCY_HZ = 5.0    # the thesis's loading frequency
 
 def path_amplitudes(key, gamma_sh=GAMMA_SH):
     """Amplitudes {eps, gxy, gyz, gzx} (fractions) from the equal-eps*_eqv rule
-    (studies.wavepaths). Refuses a non-positive gamma_sh and a negative or non-finite amplitude."""
+    (studies.physics.wavepaths). Refuses a non-positive gamma_sh and a negative or non-finite amplitude."""
     key = canonical_path(key)
     shape = wavepaths.path_shape(key)
     for c, v in shape.items():

@@ -26,10 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from studies import report_page as R
 from studies.campaign1 import report_extra
 from studies.campaign1.measures import collapse_index
 from studies.campaign1.outputs import rnde_group, rnde_of
+from studies.core import report_page as R
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -78,7 +78,7 @@ def _read_series(d):
     f = Path(d) / "timeseries.csv"
     if not f.exists():
         return None
-    from studies.runner import read_timeseries
+    from studies.core.runner import read_timeseries
     names, A = read_timeseries(f)
     return {n: A[:, k] for k, n in enumerate(names)} if len(A) else None
 
@@ -367,7 +367,7 @@ def report(roots, out):
 
 def write_page(out, runs, rows, roots):
     """out/report.html: what was run, the runs, the findings (thesis beside run, marked), the
-    figures and the runs' folders (studies.report_page)."""
+    figures and the runs' folders (studies.core.report_page)."""
     modes = sorted({(s.get("mode"), s.get("frequency_hz"), s.get("n_particles")) for s in runs}, key=str)
     b = [R.para("Liquefaction under SH-, Love- and Rayleigh-wave strain paths (thesis ch. 4). Stresses "
                 "compression-positive; RNDE = NDE at initial liquefaction / NDE of SHV at the same e."),

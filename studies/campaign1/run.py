@@ -1,4 +1,4 @@
-"""One campaign-1 path run on the shared runner (studies/runner.py): the Study that gives the
+"""One campaign-1 path run on the shared runner (studies/core/runner.py): the Study that gives the
 runner campaign 1's columns, measures, controller and outputs, and run_path."""
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 
-from studies import runner, specimen_io
 from studies.campaign1 import box, directions, figures, network, outputs
 from studies.campaign1.config import CHECKPOINT_WALL_S, E_TOLERANCE, config_identity
 from studies.campaign1.measures import (COL, COLUMNS, ROSE_CYCLES, PTTracker, interior_void_ratio, measure_row,
@@ -17,6 +16,8 @@ from studies.campaign1.measures import (COL, COLUMNS, ROSE_CYCLES, PTTracker, in
 from studies.campaign1.paths import make_strain_path
 from studies.campaign1.specimens import (log, make_simulation, preparation_record, run_specimen,
                                          specimen_void_ratio)
+from studies.core import runner
+from studies.specimen import format as specimen_format
 
 
 class PathStudy(runner.Study):
@@ -155,11 +156,11 @@ def run_path(cfg, out_root, resume="auto", figures=True, quiet=False, bridge=Non
              initial_history=True):
     """Runs one path (cfg from config.run_config) into out_root/<label>/; returns the summary dict.
     initial_history=False starts with the specimen's tangential springs and rolling moments at zero
-    (as a LAMMPS data file must: studies.peers.lammps_path)."""
+    (as a LAMMPS data file must: studies.interop.lammps_path)."""
     t_wall0 = time.perf_counter()
     # the specimen: --specimen FILE as given, otherwise the target-e specimen (made on first use)
     spec, state0, spec_path = run_specimen(cfg, quiet)
-    spec_sha = specimen_io.read_meta(str(spec_path))["checksum"]["hexdigest"]
+    spec_sha = specimen_format.read_meta(str(spec_path))["checksum"]["hexdigest"]
     e_spec = specimen_void_ratio(spec)
     warn_e = None
     if abs(e_spec - cfg.get("e_target", cfg["e_label"])) > E_TOLERANCE:   # only possible with --specimen FILE

@@ -4,7 +4,7 @@ A target-e specimen (K0-consolidated to p' = 100 kPa at the requested void ratio
 0.005) is looked up in a SpecimenCache and made there on first use (studies.specimen); a
 --specimen FILE is used as given. The cyclic stage starts from the specimen's exact engine
 state (its sidecar) or, for a file without one, from its contact table
-(studies.history_transfer)."""
+(studies.specimen.history)."""
 from __future__ import annotations
 
 import dataclasses
@@ -17,12 +17,12 @@ import numpy as np
 import engine_ext as ee
 
 from studies import specimen as S
-from studies import specimen_io
 from studies.campaign1.config import CAMPAIGN, E_TOLERANCE, QUICK, REFERENCE_N, SPECIMEN_SEED, STEPS_PER_CYCLE_N
-from studies.filelock import FileLock, lock_path
-from studies.history_transfer import state_with_history
-from studies.runner import log
+from studies.core.filelock import FileLock, lock_path
+from studies.core.runner import log
+from studies.specimen import format as specimen_format
 from studies.specimen.cache import SpecimenCache
+from studies.specimen.history import state_with_history
 
 
 def specimen_void_ratio(spec):
@@ -52,8 +52,8 @@ def check_target_specimen(path, e, n, seed=None, preparation="k0_search"):
     if not p.is_file():
         return None, None, "not made yet"
     try:
-        spec = specimen_io.load_specimen(str(p))
-    except specimen_io.SpecimenFileError as exc:
+        spec = specimen_format.load_specimen(str(p))
+    except specimen_format.SpecimenFileError as exc:
         return None, None, f"unreadable ({exc})"
     prov = spec.provenance or {}
     prm = prov.get("parameters") or {}
@@ -125,7 +125,7 @@ def run_specimen(cfg, quiet=False):
     specimen of cfg's cache."""
     if cfg["specimen"]:
         p = Path(cfg["specimen"])
-        spec = specimen_io.load_specimen(str(p))
+        spec = specimen_format.load_specimen(str(p))
         state = None
         if (spec.provenance or {}).get("engine_state"):
             try:
@@ -160,7 +160,7 @@ def thesis_way_specimen(cfg):
                          f"studies.campaign1.thesis_search --size {cfg['mode']} --e {cfg['e_label']:g}, or run "
                          "--boundary periodic")
     p = thesis_search.folder(cfg["cache_dir"], cfg["mode"]) / idx[label]["file"]
-    spec = specimen_io.load_specimen(str(p))
+    spec = specimen_format.load_specimen(str(p))
     return spec, S.exact_state(p, spec), p
 
 
@@ -181,7 +181,7 @@ def make_simulation(spec, state, threads=1, energy=False):
     """Engine simulation for the cyclic stage: the specimen (its periodicity and walls), the
     campaign-1 law, no local damping, no gravity. With the engine state: exact contact history; without it (a
     specimen from elsewhere): the specimen's contact table on the rebuilt pair list
-    (studies.history_transfer). Time, step count, accumulators and energy totals start at
+    (studies.specimen.history). Time, step count, accumulators and energy totals start at
     zero (the path starts at t = 0)."""
     # energy: the dissipation bookkeeping (the pair loop then takes one contact at a time; the
     # motion is the same bit for bit, docs/performance.md)

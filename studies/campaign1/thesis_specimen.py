@@ -34,8 +34,8 @@ from engine_ext import state_io
 from engine_ext.atomic_io import atomic_write_text
 
 from studies.campaign1.config import CAMPAIGN as C
-from studies.parameters import PREPARATION_SKIN_FRACTION
-from studies.runner import log as _log
+from studies.core.parameters import PREPARATION_SKIN_FRACTION
+from studies.core.runner import log as _log
 
 THESIS_EDGE_M = 10e-3                      # the thesis's cube, 25 d
 THESIS_N = {0.79: 16672, 0.75: 17053}      # section 4.3.2: the count sets e in the 10 mm cube

@@ -8,10 +8,10 @@ import argparse
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
-from studies import runner
 from studies.campaign2.config import run_config
 from studies.campaign2.run import run_shear
-from studies.yade_host import entry, read_table_row, script_argv, wait_if_batch
+from studies.core import runner
+from studies.core.yade_host import entry, read_table_row, script_argv, wait_if_batch
 
 
 def build_parser():

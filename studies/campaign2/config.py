@@ -1,6 +1,6 @@
 """Campaign 2's configuration (thesis ch. 5; spec/campaigns.md): undrained monotonic and cyclic
 simple shear of a walled specimen to 100 % strain. Its parameter record is
-studies.parameters.campaign(2) (d = 1.8 mm, rho = 2650 kg/m3, E = 1 GPa, mu = 0.5, mu_r = 0.3,
+studies.core.parameters.campaign(2) (d = 1.8 mm, rho = 2650 kg/m3, E = 1 GPa, mu = 0.5, mu_r = 0.3,
 e = 0.3, r_k = 1; walls E = 1e11 Pa). This module holds the loading, the modes, the rate limit
 and the validated configuration of one run (run_config), whose identity decides whether a
 checkpoint may be resumed.
@@ -27,7 +27,8 @@ import hashlib
 import json
 import math
 
-from studies import inertial, parameters
+from studies.core import parameters
+from studies.physics import inertial
 
 C = parameters.campaign(2)
 STEPS_PER_CYCLE_N = 15.0              # Eq. 3.23, as campaign 1

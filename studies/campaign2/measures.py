@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from studies.fabric import axis_angle_deg, deviator_fabric, major_direction, principal_values_desc, rose
-from studies.runner import Column, column_index
+from studies.core.runner import Column, column_index
+from studies.physics.fabric import axis_angle_deg, deviator_fabric, major_direction, principal_values_desc, rose
 
 COLUMNS = [Column(*c) for c in (
     ("t_s", "s", "time since the start of shear"),

@@ -148,6 +148,7 @@ def write_tables(out, cfg, info, st, bands):
              "output,gamma,z_over_H,width_over_d"]
     lines += [f"{k},{g!r},{'' if z is None else repr(z)},{'' if w is None else repr(w)}" for k, g, z, w in bands]
     atomic_io.atomic_write_text(out / "shear_band.csv", "\n".join(lines) + "\n")
+    # `what` as first recorded in roses.json (kept; the function is studies.physics.fabric.rose now)
     atomic_io.atomic_write_text(out / "roses.json", json.dumps(dict(
         what="contact-normal roses of the cube (studies.fabric.rose), weighted by the share of each contact's "
              "particles in the cube", roses=st["roses"]), indent=1))

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from engine_ext import atomic_io
-from studies import report_page as R
 from studies.campaign2.config import FREQUENCY_STUDY_HZ
 from studies.campaign2.outputs import phase_transformation
+from studies.core import report_page as R
 
 AGREE, DISAGREE, UNTESTED = "agrees", "disagrees", "not testable"
 
@@ -51,7 +51,7 @@ def _pick(runs, boundary="walls", programme=None, amplitude=None, frequency=None
 def _timeseries(out, label):
     from studies.campaign2.measures import COL
     p = Path(out) / label / "timeseries.csv"
-    from studies.runner import read_timeseries
+    from studies.core.runner import read_timeseries
     return read_timeseries(p)[1], COL
 
 
@@ -357,7 +357,7 @@ def comparison_figure(out, runs, prep):
 
 def write_page(out, runs, allF):
     """out/report.html: the runs, the specimens, the findings per preparation (thesis beside
-    run, marked), the figures and the runs' folders, on one page (studies.report_page)."""
+    run, marked), the figures and the runs' folders, on one page (studies.core.report_page)."""
     b = [R.para("Undrained simple shear of a walled specimen to 100 % strain (thesis ch. 5). Compression-positive; "
                 "gamma > 0 when the bottom wall moves +x; tau = sigma_zx of the measurement cube."),
          R.heading("What was run"),

@@ -1,4 +1,4 @@
-"""One campaign-2 run on the shared runner (studies.runner): undrained (constant-volume) simple
+"""One campaign-2 run on the shared runner (studies.core.runner): undrained (constant-volume) simple
 shear of the walled specimen by its bottom wall, or of the periodic specimen by the cell.
 
 Walls: both walls become no-slip and no-roll (the particles touching them neither slide nor
@@ -20,11 +20,11 @@ import numpy as np
 
 import engine_ext as ee
 
-from studies import runner
 from studies.campaign2 import measures as M
 from studies.campaign2.config import C, config_identity
 from studies.campaign2.measures import COL, COLUMNS
 from studies.campaign2.specimen import BOTTOM, TOP, cube_bounds, in_box
+from studies.core import runner
 
 ROSE_STRAINS = (0.001, 0.01, 0.1, 0.4, 1.0)      # monotonic roses at these gamma (and at the start)
 MAP_CYCLE = 10                                   # the zx volume-fraction map at the end of cycle 10

@@ -25,10 +25,10 @@ import engine_ext as ee
 
 from studies import REPO_ROOT
 from studies import specimen as S
-from studies import specimen_io
-from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
 from studies.campaign2.config import C, CUBE_M, P0_PA, STEPS_PER_CYCLE_N, material
+from studies.core.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
 from studies.specimen import first_use
+from studies.specimen import format as specimen_format
 
 PROCEDURE = "studies.campaign2.specimen (poured under g between two walls, K0 by the top wall's servo, g = 0)"
 PROCEDURE_VERSION = 1
@@ -247,11 +247,12 @@ def specimen_file(cache, n, width_m, young_Pa, seed, prep_mu=None, poly=False, p
 
 def poly_diameters(n, seed):
     """(diameters, grading record) of the polydisperse specimen (campaign 3): Toyoura x10 cut at
-    1.06 mm and rescaled to D50 by mass = 1.8 mm (studies.grading.toyoura_campaign3), n drawn by
+    1.06 mm and rescaled to D50 by mass = 1.8 mm (studies.physics.grading.toyoura_campaign3), n drawn by
     number, stratified, from a stream of the seed of its own."""
-    from studies import grading as G
+    from studies.physics import grading as G
     table, ginfo = G.toyoura_campaign3(target_mean_m=C.diameter_m)
     d = G.sample_diameters(table, int(n), np.random.default_rng([int(seed), 3]), method="stratified")
+    # the grading record names the function as first recorded in specimen provenance (kept)
     return d, dict(grading="Toyoura x10, cut at 1.06 mm, D50 by mass 1.8 mm (studies.grading.toyoura_campaign3)",
                    final_cut_m=float(ginfo["final_cut_m"]), d_min_m=float(d.min()), d_max_m=float(d.max()),
                    d50_mass_m=float(G.mean_sizes(table)["d50_mass"]))
@@ -301,7 +302,7 @@ def check_young(path, spec, young_Pa):
     (--young 1e8, which labels the run and its outputs)."""
     # the engine's own record is the E the file was made at (the campaign record is its nominal E)
     e_file = ((spec.material.get("engine") or {}).get("material") or {}).get("young_Pa") or \
-        specimen_io.canonical_material(spec.material).get("young_Pa")
+        specimen_format.canonical_material(spec.material).get("young_Pa")
     if young_Pa is not None and e_file is not None and abs(float(e_file) / float(young_Pa) - 1) > 1e-9:
         raise ValueError(f"specimen: {path} was made at E = {float(e_file):.3g} Pa, and this run is at E = "
                          f"{float(young_Pa):.3g} Pa; allowed: a specimen made at the run's E, or the run named as "
@@ -311,12 +312,13 @@ def check_young(path, spec, young_Pa):
 def load_specimen_file(path, young_Pa=None):
     """(Specimen, exact state) of a --specimen FILE, checked to be a walled campaign-2 one made at
     the run's E (check_young)."""
-    spec = specimen_io.load_specimen(str(path))
+    spec = specimen_format.load_specimen(str(path))
     check(path, spec)
     check_young(path, spec, young_Pa)
     return spec, S.exact_state(Path(path), spec)
 
 
+# The name as first recorded in specimen provenance: kept (make_specimen is in studies.specimen.prepare now).
 PERIODIC_PROCEDURE = ("studies.prepare.make_specimen (periodic cell: isotropic to 50 kPa, then K0 on p' to 100 kPa, "
                       "with the study friction throughout)")
 
@@ -330,7 +332,7 @@ def periodic_specimen(n, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, thre
                        + f"_s{int(seed)}.npz")
 
     def build(p, why):
-        from studies import prepare
+        from studies.specimen import prepare
         log(f"[campaign-2 periodic specimen] {p}: {why}; making it ({n} particles)", quiet)
         t0 = time.perf_counter()
         sim, rec = prepare.make_specimen(n=int(n), diameter_m=C.diameter_m, young_Pa=young_Pa,
@@ -352,7 +354,7 @@ def periodic_specimen(n, young_Pa, seed, prep_mu=None, cache=DEFAULT_CACHE, thre
 
 
 def load_periodic_file(path, young_Pa=None):
-    spec = specimen_io.load_specimen(str(path))
+    spec = specimen_format.load_specimen(str(path))
     prm = (spec.provenance or {}).get("parameters") or {}
     if prm.get("campaign") != 2 or spec.walls or tuple(spec.periodic) != (True, True, True):
         raise ValueError(f"specimen: {path} is not a periodic campaign-2 specimen (campaign "

@@ -7,12 +7,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from studies import runner
 from studies.campaign2.run import shear_simulation
 from studies.campaign3 import config as C3
 from studies.campaign3 import cyclic, outputs
 from studies.campaign3.reconsolidation import at_branch_point, run_branch, write_json
-from studies.filelock import FileLock, lock_path
+from studies.core import runner
+from studies.core.filelock import FileLock, lock_path
 
 
 def branch_points(stage):

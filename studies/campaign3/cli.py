@@ -8,9 +8,9 @@ import argparse
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
-from studies import runner
 from studies.campaign3 import config as C3
-from studies.yade_host import entry, read_table_row, script_argv, wait_if_batch
+from studies.core import runner
+from studies.core.yade_host import entry, read_table_row, script_argv, wait_if_batch
 
 
 def build_parser():

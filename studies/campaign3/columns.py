@@ -1,6 +1,6 @@
 """The columns of a reconsolidation branch's time series (unit and meaning of each), shared by
 the branch (studies.campaign3.reconsolidation) and its outputs (studies.campaign3.outputs)."""
-from studies.runner import Column, column_index
+from studies.core.runner import Column, column_index
 
 COLUMNS = [Column(*c) for c in (
     ("t_s", "s", "time since the start of reconsolidation"),

@@ -1,6 +1,6 @@
 """Campaign 3's configuration (thesis ch. 6; spec/campaigns.md): reconsolidation after undrained
 cyclic simple shear at gamma = 0.1 %, from the end of each cycle k up to liquefaction. The
-material is campaign 2's (studies.parameters.campaign(3): d = 1.8 mm, rho = 2650 kg/m3,
+material is campaign 2's (studies.core.parameters.campaign(3): d = 1.8 mm, rho = 2650 kg/m3,
 E = 1 GPa, mu = 0.5, mu_r = 0.3, e = 0.3); the specimens are campaign 2's walled ones, the
 polydisperse one with the Toyoura x10 grading (docs/specimens.md).
 
@@ -24,8 +24,8 @@ from __future__ import annotations
 import hashlib
 import json
 
-from studies import parameters
 from studies.campaign2.config import number   # campaign 2's one-line range check
+from studies.core import parameters
 
 C = parameters.campaign(3)
 AMPLITUDE = 1e-3                      # gamma = 0.1 %

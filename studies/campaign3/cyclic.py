@@ -15,14 +15,14 @@ from pathlib import Path
 import numpy as np
 
 from engine_ext import atomic_io, state_io
-from studies import runner
 from studies.campaign2 import config as C2
 from studies.campaign2.measures import COL
 from studies.campaign2.run import ShearStudy, schedule, shear_simulation
 from studies.campaign2.specimen import void_ratios
 from studies.campaign3 import config as C3
 from studies.campaign3 import specimen as SP3
-from studies.filelock import FileLock, lock_path
+from studies.core import runner
+from studies.core.filelock import FileLock, lock_path
 
 CHECKPOINT_KIND = "campaign3 branch checkpoint"
 

@@ -15,12 +15,12 @@ from pathlib import Path
 import numpy as np
 
 from engine_ext import atomic_io
-from studies import runner
 from studies.campaign2.measures import centroid_distance
 from studies.campaign2.specimen import BOTTOM, TOP, cube_stress, in_box
 from studies.campaign3 import analysis, config as C3
 from studies.campaign3.columns import COL, COLUMNS
 from studies.campaign3.specimen import coordination_by_class
+from studies.core import runner
 
 
 class Branch(runner.Study):

@@ -7,10 +7,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from engine_ext import atomic_io
-from studies import report_page as R
 from studies.campaign2.report import mark
 from studies.campaign3 import config as C3
 from studies.campaign3.outputs import _s, at_thesis_stress, cr_table
+from studies.core import report_page as R
 
 
 def _mark(ok, measured, criterion):
@@ -168,7 +168,7 @@ def write_campaign_readme(root, summ):
 
 def write_page(root, summ):
     """root/report.html: the specimen, the cyclic stage, C_r beside the thesis's table, the
-    findings (marked), the figures and the branches' folders, on one page (studies.report_page)."""
+    findings (marked), the figures and the branches' folders, on one page (studies.core.report_page)."""
     rec, L = summ["specimen_record"], summ["cycle_of_liquefaction"]
     th = summ["thesis"]
     b = [R.para("Reconsolidation after undrained cyclic simple shear at gamma = 0.1 % (thesis ch. 6). kPa, "

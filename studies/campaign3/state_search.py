@@ -32,7 +32,7 @@ from studies import specimen as S
 from studies.campaign2 import specimen as SP
 from studies.campaign2.measures import centroid_distance
 from studies.campaign3 import config as C3
-from studies.runner import log
+from studies.core.runner import log
 
 YOUNG_PA = 1e9                     # the thesis's Table 5.1, for the pour as well
 KNOB_RANGE = (0.0, 1.0)            # a sliding friction coefficient

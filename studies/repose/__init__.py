@@ -6,5 +6,5 @@ base plate under gravity, the heap's angle, the mu_r sweep and its calibration.
     yade-batch -j 2 studies/tables/angle_of_repose.table studies/angle_of_repose.py
 
 config (modes, scaling, validation), scene (the engine scene), measures (heap profile, angle),
-run (the Study on studies.runner), outputs, figures, report (sweep, calibration), cli.
+run (the Study on studies.core.runner), outputs, figures, report (sweep, calibration), cli.
 """

@@ -8,11 +8,11 @@ import argparse
 from pathlib import Path
 
 from studies import REPO_ROOT as ROOT
-from studies import runner
+from studies.core import runner
+from studies.core.yade_host import entry, read_table_row, script_argv, wait_if_batch
 from studies.repose import report
 from studies.repose.config import SWEEP_MU_ROLLING, THESIS_ANGLE_DEG, run_config
 from studies.repose.run import run_scene
-from studies.yade_host import entry, read_table_row, script_argv, wait_if_batch
 
 
 def build_parser():

@@ -23,7 +23,7 @@ import hashlib
 import json
 import math
 
-from studies import parameters
+from studies.core import parameters
 
 G_M_PER_S2 = 9.81
 LIFT_SPEED_M_PER_S = 5e-3        # thesis: the cylinder is lifted at 5 mm/s
@@ -60,7 +60,7 @@ def _number(name, value, lo, hi, lo_open=False, unit=""):
 
 
 def particles_of(campaign: int):
-    """The campaign's parameter record (studies.parameters): campaign 3 is the polydisperse one."""
+    """The campaign's parameter record (studies.core.parameters): campaign 3 is the polydisperse one."""
     if campaign not in (1, 2, 3):
         raise ValueError(f"campaign: must be 1, 2 or 3, found {campaign!r}")
     return parameters.campaign(campaign, poly=(campaign == 3))

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from studies import runner
+from studies.core import runner
 
 C = runner.Column
 COLUMNS = [

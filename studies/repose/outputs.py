@@ -62,7 +62,7 @@ def write_run(outdir: Path, cfg, info, st, result, figures=True) -> dict:
     lines = [",".join(repr(float(v)) for v in (prof["centres_m"][b], prof["height_m"][b],
                                                *prof["height_by_sector_m"][:, b])) for b in range(cfg["n_bins"])]
     atomic_write_text(outdir / "profile.csv", "\n".join(head + lines) + "\n")
-    from studies.vtk_export import write_spheres_vtk
+    from studies.interop.vtk_export import write_spheres_vtk
     write_spheres_vtk(str(outdir / "heap.vtk"), x, r, velocities_m_per_s=sim.velocities_m_per_s,
                       title="angle-of-repose heap (SI units; z up from the base plate)")
     if figures:

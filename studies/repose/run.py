@@ -1,4 +1,4 @@
-"""One angle-of-repose run on the shared runner (studies.runner): the phases, the measures of
+"""One angle-of-repose run on the shared runner (studies.core.runner): the phases, the measures of
 each output, the stop when the heap is at rest, and the outputs.
 
 Phases (the study's state, kept in checkpoints):
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from studies import runner
+from studies.core import runner
 from studies.repose import outputs
 from studies.repose.config import config_identity
 from studies.repose.measures import COL, COLUMNS, angle_of_repose, heap_profile

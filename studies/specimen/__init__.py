@@ -6,6 +6,7 @@ Command line (compression-positive stresses, SI units in files, kPa in reports):
                                 [--seed S] [--threads T] [--poly] [--quiet]
     /usr/bin/python3 -m studies.specimen family --campaign 1 --e 0.79 --out DIR [--sizes 1000,2000,...]
     /usr/bin/python3 -m studies.specimen report FILE.npz [--out R.json]      # report of a saved specimen
+    /usr/bin/python3 -m studies.specimen inspect FILE.npz                    # its summary, material, provenance
     /usr/bin/python3 -m studies.specimen yade FILE.npz OUT.yade.gz          # YADE scene, O.save, read back, compare
     /usr/bin/python3 -m studies.specimen vtk FILE.npz BASE [--binary]        # ParaView files BASE_spheres.vtk, BASE_cell.vtk
     /usr/bin/python3 -m studies.specimen quick --campaign 1 --e 0.79         # cached ~2000-particle specimen
@@ -14,9 +15,9 @@ Command line (compression-positive stresses, SI units in files, kPa in reports):
 
 Procedure (procedure version PROCEDURE_VERSION; every number below is in Procedure)
 ------------------------------------------------------------------------------------
-1. Cloud: random sequential addition (studies.prepare.random_cloud) of n spheres in a
+1. Cloud: random sequential addition (studies.specimen.prepare.random_cloud) of n spheres in a
    cubic periodic cell at solid fraction 0.30, seeded. Monodisperse d, or (--poly) the
-   campaign-3 Toyoura grading (studies.grading.toyoura_campaign3, D50 by mass = 1.8 mm,
+   campaign-3 Toyoura grading (studies.physics.grading.toyoura_campaign3, D50 by mass = 1.8 mm,
    stratified sampling by number from the same seed).
 2. Gas compression: a prescribed isotropic affine compression, frictionless, Cundall local
    damping 0.2, at a strain rate with inertial number I = 3e-3 at the target stress, up to
@@ -55,7 +56,7 @@ its trials are new).
 
 Files
 -----
-FILE.npz is a "dem-specimen" file (studies.specimen_io; docs/specimen_format.md): particles,
+FILE.npz is a "dem-specimen" file (studies.specimen.format; docs/specimen_format.md): particles,
 cell, stress (compression-positive), material (with the engine's exact material and options
 under material["engine"]), contact history (the force-carrying pairs: i, j, image shift,
 stored tangential force and rolling moment on i, sliding / rolling-limit flags) and
@@ -66,22 +67,24 @@ timestep history, accumulators). Its SHA-256 is recorded in the specimen's prove
 pair is checked on load. load_simulation(FILE) rebuilds a Simulation and, when the sidecar is
 present and verified, restores it exactly (a resumed run is bitwise equal to the
 uninterrupted one); without the sidecar it rebuilds from the specimen file alone
-(studies.history_transfer: positions, velocities, spins, stress and contact history matched
+(studies.specimen.history: positions, velocities, spins, stress and contact history matched
 by (i, j, shift) in either orientation, previous normal force k_n * overlap), which is close
 but not bitwise.
 Velocities in the files are the fluctuating velocities; specimens are saved with L = 0, where
 those equal the total velocities.
 
-Modules (one role each): studies.parameters (the campaign records), cache (SpecimenCache),
-procedure (Procedure, cloud, one trial), search (the knob search, make_specimen), files
-(save/load a simulation, the sidecar), report, build (build, quick_specimen, family),
-yade_vtk (YADE round trip, VTK export), cli (this command line).
+Modules (one role each): record (the specimen record), format (its dem-specimen file), history
+(contact-history transfer), prepare (cloud, isotropic compaction, K0 consolidation), cache
+(SpecimenCache), procedure (Procedure, cloud, one trial), search (the knob search,
+make_specimen), files (save/load a simulation, the sidecar), report, build (build,
+quick_specimen, family), first_use (a campaign's specimen made once), yade_vtk (YADE round trip,
+VTK export), cli (this command line); the campaign records are studies.core.parameters.
 
 Boundaries: campaign 1 is a periodic cell, as in this project. Campaigns 2 and 3 used rigid
 walls top and bottom and gravity pouring in the thesis; this module makes the fully periodic
 version (no walls, no gravity), K0-consolidated the same way.
 """
-from studies.parameters import THESIS, Campaign, campaign, thesis_reference
+from studies.core.parameters import THESIS, Campaign, campaign, thesis_reference
 from studies.specimen.build import FAMILY_SIZES, build, family, quick_specimen
 from studies.specimen.cache import SpecimenCache
 from studies.specimen.cli import main

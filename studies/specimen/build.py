@@ -9,11 +9,11 @@ from typing import Optional, Sequence
 
 from studies.specimen.cache import SpecimenCache, specimen_name
 from studies.specimen.files import save_simulation, state_path_for
+from studies.specimen.format import SpecimenFileError, load_specimen, read_meta
 from studies.specimen.procedure import (DEFAULT_PROCEDURE, KNOB_MAX, MU_R_MAX, PROCEDURE_VERSION, Procedure,
                                         engine_fingerprint)
 from studies.specimen.report import jsonable, simulation_report, write_json
 from studies.specimen.search import make_specimen
-from studies.specimen_io import SpecimenFileError, load_specimen, read_meta
 
 def build(campaign_no: int, e_target: float, n: int, out, report: Optional[str] = None, seed: int = 0,
           threads: int = 1, poly: bool = False, tol: float = 0.005, quiet: bool = False,

@@ -1,4 +1,4 @@
-"""A simulation to and from a specimen file: the dem-specimen file (studies.specimen_io) with
+"""A simulation to and from a specimen file: the dem-specimen file (studies.specimen.format) with
 its exact engine-state sidecar FILE.engine_state.npz (engine_ext.state_io; its SHA-256 is
 recorded in the specimen's provenance['engine_state'], so the pair is checked on load)."""
 from __future__ import annotations
@@ -11,11 +11,11 @@ import numpy as np
 import engine_ext as ee
 from engine_ext import state_io
 
-from studies.history_transfer import history_from_state, state_with_history
-from studies.parameters import Campaign
+from studies.core.parameters import Campaign
+from studies.specimen.format import (Specimen, SpecimenFileError, friction, load_specimen, make_provenance,
+                                     canonical_material)
+from studies.specimen.history import history_from_state, state_with_history
 from studies.specimen.procedure import PROCEDURE
-from studies.specimen_io import (Specimen, SpecimenFileError, friction, load_specimen, make_provenance,
-                                 canonical_material)
 
 STATE_FORMAT = state_io.FORMAT
 STATE_SUFFIX = ".engine_state.npz"
@@ -141,7 +141,7 @@ def exact_state(path, spec: Specimen) -> dict:
 
 def engine_material_from(material: dict):
     """engine_ext material of a specimen file: the exact one recorded under material['engine'],
-    else from the campaign names (either spelling, studies.specimen_io.canonical_material)."""
+    else from the campaign names (either spelling, studies.specimen.format.canonical_material)."""
     m = dict((material.get("engine") or {}).get("material") or {})
     if m:
         return ee.material(**m)
@@ -158,8 +158,8 @@ def load_simulation(path, threads: Optional[int] = None, exact: Optional[bool] =
     exact=None: restore the exact engine state when the sidecar is recorded (verified), else
     rebuild from the specimen alone. exact=True: require the sidecar (EngineStateError if
     missing or corrupted). exact=False: ignore it and rebuild from the specimen file alone
-    (studies.history_transfer.state_with_history: close, not bitwise). The specimen itself is
-    verified by studies.specimen_io.load_specimen (SpecimenFileError on damage)."""
+    (studies.specimen.history.state_with_history: close, not bitwise). The specimen itself is
+    verified by studies.specimen.format.load_specimen (SpecimenFileError on damage)."""
     spec = load_specimen(str(path))
     if spec.density_kg_m3 is not None and np.ptp(spec.density_kg_m3) > 0:
         raise ValueError(f"{path}: per-particle densities differ; engine_ext has one material")

@@ -7,8 +7,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable, Optional
 
-from studies import specimen_io
-from studies.filelock import FileLock, lock_path
+from studies.core.filelock import FileLock, lock_path
+from studies.specimen import format as specimen_format
 from studies.specimen.files import EngineStateError, exact_state
 from studies.specimen.procedure import engine_fingerprint
 
@@ -19,9 +19,9 @@ def usable(path, version_key: str, version: int, check: Optional[Callable] = Non
     if not p.is_file():
         return None, None, "not made yet"
     try:
-        spec = specimen_io.load_specimen(str(p))
+        spec = specimen_format.load_specimen(str(p))
         state = exact_state(p, spec)
-    except (specimen_io.SpecimenFileError, EngineStateError) as exc:
+    except (specimen_format.SpecimenFileError, EngineStateError) as exc:
         return None, None, f"unusable ({exc})"
     prm = (spec.provenance or {}).get("parameters") or {}
     if prm.get(version_key) != version or prm.get("engine_build") != engine_fingerprint():

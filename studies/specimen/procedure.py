@@ -16,8 +16,8 @@ import engine_ext as ee
 from engine_ext import state_io
 from engine_ext.atomic_io import atomic_savez
 
-from studies import inertial
-from studies.parameters import PREPARATION_SKIN_FRACTION, Campaign
+from studies.core.parameters import PREPARATION_SKIN_FRACTION, Campaign
+from studies.physics import inertial
 from studies.specimen.cache import SpecimenCache
 
 PROCEDURE = "studies.specimen.k0_compaction_friction_search"
@@ -77,7 +77,7 @@ def compaction_friction(knob: float, camp: Campaign) -> Tuple[float, float]:
 
 def specimen_radii(camp: Campaign, n: int, seed: int, proc: Procedure = DEFAULT_PROCEDURE) -> np.ndarray:
     if camp.poly:
-        from studies.grading import sample_diameters, toyoura_campaign3
+        from studies.physics.grading import sample_diameters, toyoura_campaign3
         table, _ = toyoura_campaign3(target_mean_m=camp.diameter_m, definition="d50_mass")
         return 0.5 * sample_diameters(table, n, seed, method=proc.size_method)
     return np.full(n, 0.5 * camp.diameter_m)
@@ -126,7 +126,7 @@ def make_cloud(camp: Campaign, n: int, seed: int, cache: SpecimenCache, proc: Pr
     """Steps 1-2: the seeded cloud compressed (gas phase) to proc.gas_solid_fraction.
     Returns {x, r, H (of the raw cloud), state (engine state after the gas phase)}; kept in
     the cache's trial states unless store is False."""
-    from studies.prepare import random_cloud
+    from studies.specimen.prepare import random_cloud
     key = cache_key(camp, n, seed, proc)
     path = cache.trial_state(key, "cloud.npz")
     if store and path.is_file():
@@ -172,7 +172,7 @@ def stress_summary(sim) -> dict:
 def run_trial(camp: Campaign, cloud: dict, knob: float, proc: Procedure = DEFAULT_PROCEDURE, threads: int = 1,
               quiet: bool = True):
     """Steps 3-4 from the cloud at compaction-friction knob k; returns (sim, record)."""
-    from studies.prepare import consolidate
+    from studies.specimen.prepare import consolidate
     mu_c, mu_r_c = compaction_friction(knob, camp)
     t0 = time.perf_counter()
     sim = sim_from_state(cloud, cloud["state"], camp.material(mu_c, mu_r_c), engine_options(proc.local_damping, threads),

@@ -10,10 +10,10 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from studies.parameters import Campaign, campaign, thesis_reference
+from studies.core.parameters import Campaign, campaign, thesis_reference
 from studies.specimen.files import load_simulation
+from studies.specimen.format import load_specimen
 from studies.specimen.procedure import PROCEDURE, PROCEDURE_VERSION, engine_fingerprint, void_ratio
-from studies.specimen_io import load_specimen
 
 def _fabric(F: np.ndarray) -> dict:
     w, v = np.linalg.eigh(F)

@@ -14,7 +14,7 @@ import numpy as np
 from engine_ext import state_io
 from engine_ext.atomic_io import atomic_write_text
 
-from studies.parameters import Campaign, campaign
+from studies.core.parameters import Campaign, campaign
 from studies.specimen.cache import SpecimenCache
 from studies.specimen.procedure import (DEFAULT_PROCEDURE, KNOB_MAX, MU_R_MAX, PROCEDURE, PROCEDURE_VERSION,
                                         Procedure, cache_key, check_size, engine_fingerprint, engine_options,

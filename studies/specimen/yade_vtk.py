@@ -5,14 +5,14 @@ from typing import Tuple
 
 import numpy as np
 
-from studies.specimen_io import load_specimen
+from studies.specimen.format import load_specimen
 
 
 def yade_round_trip(specimen_path, yade_path) -> dict:
-    """Specimen -> YADE scene (studies.yade_io.specimen_to_yade) -> O.save(yade_path) ->
+    """Specimen -> YADE scene (studies.interop.yade_io.specimen_to_yade) -> O.save(yade_path) ->
     O.reset -> O.load -> specimen_from_yade; returns the largest differences. Needs YADE in
-    this process (plain python3 works: studies.yade_io.import_yade adds the Debian path)."""
-    from studies.yade_io import import_yade, specimen_from_yade, specimen_to_yade
+    this process (plain python3 works: studies.interop.yade_io.import_yade adds the Debian path)."""
+    from studies.interop.yade_io import import_yade, specimen_from_yade, specimen_to_yade
     y = import_yade()
     O = y.O
     spec = load_specimen(str(specimen_path))
@@ -35,7 +35,7 @@ def yade_round_trip(specimen_path, yade_path) -> dict:
 
 def export_vtk(specimen_path, base, binary: bool = False) -> Tuple[str, str]:
     """ParaView files BASE_spheres.vtk (with per-particle contact count) and BASE_cell.vtk."""
-    from studies.vtk_export import export_specimen_vtk
+    from studies.interop.vtk_export import export_specimen_vtk
     spec = load_specimen(str(specimen_path))
     cnt = np.zeros(spec.n_particles)
     c = spec.contacts

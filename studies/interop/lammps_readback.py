@@ -1,4 +1,4 @@
-"""A LAMMPS run of an exported campaign-1 deck (studies.peers.lammps_path), read back into the
+"""A LAMMPS run of an exported campaign-1 deck (studies.interop.lammps_path), read back into the
 campaign's own run folder: timeseries.csv with campaign 1's columns (engine axes, compression-
 positive), summary.json, rose files, figures and README, so that studies/campaign1/report.py
 and the figures work on it unchanged; and the figure of its stress path beside engine_ext's.
@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from studies import runner
-from studies.fabric import deviator_fabric, principal_values_desc, rose, shear_rate_of, von_mises
-from studies.peers import lammps
-from studies.peers.lammps_export import CONTACTS, CONTACTS_FINAL, MANIFEST, PERM, velocity_gradient
+from studies.core import runner
+from studies.interop import lammps
+from studies.interop.lammps_export import CONTACTS, CONTACTS_FINAL, MANIFEST, PERM, velocity_gradient
+from studies.physics.fabric import deviator_fabric, principal_values_desc, rose, shear_rate_of, von_mises
 
 SLIDING_TOL = 1e-6       # a contact is at its Coulomb (rolling) limit within this relative margin
 
@@ -179,7 +179,7 @@ def write_run(deck_dir, res, out=None, figures=True, quiet=False) -> dict:
         cm = contact_measures(dumps[last_step], man["n_particles"], C.mu, C.mu_rolling, man["law"]["diameter_m"])
         roses["final"] = dict(cycle=rows[-1][COL["cycle"]], t_s=rows[-1][COL["t_s"]], **rose(cm["normals"], cm["normal_force_N"]))
     title = "campaign 1 time series (LAMMPS): " + cfg["label"]
-    lines = [f"engine: LAMMPS pair_style granular from {deck_dir / 'in.path'} (studies/peers/lammps_path.py), "
+    lines = [f"engine: LAMMPS pair_style granular from {deck_dir / 'in.path'} (studies/interop/lammps_path.py), "
              f"{res['ranks']} MPI rank(s); read back in engine axes",
              f"path {cfg['path']}, f = {cfg['frequency_hz']:g} Hz, ramp {cfg['ramp_cycles']:g} cycles, "
              f"p'0 = {p0 / 1e3:.6g} kPa; N = {man['n_particles']} (tile {man['tile']}), e = {man['e_specimen']:.5f}",
@@ -205,8 +205,8 @@ def write_run(deck_dir, res, out=None, figures=True, quiet=False) -> dict:
         figs.make_figures(outdir, rows, roses, cfg)
     outputs.write_readme(outdir, cfg, s)
     with open(outdir / "README.md", "a", encoding="utf-8") as fh:
-        fh.write("\n## This run is LAMMPS's\nRun by LAMMPS from the exported deck (studies/peers/lammps_path.py) and read "
-                 "back by studies/peers/lammps_readback.py; there is no engine state or checkpoint. Where its law "
+        fh.write("\n## This run is LAMMPS's\nRun by LAMMPS from the exported deck (studies/interop/lammps_path.py) and read "
+                 "back by studies/interop/lammps_readback.py; there is no engine state or checkpoint. Where its law "
                  "differs from the thesis's: summary.json, `lammps.law_differences`.\n")
     return s
 

@@ -1,12 +1,12 @@
 """The specimen record: particles, cell, walls, material, contact history and provenance
 (SpecimenRecord, ContactHistory), validated on construction, and the material names.
 
-The record knows nothing of files: studies/specimen_io.py subclasses it as Specimen, the
+The record knows nothing of files: studies/specimen/format.py subclasses it as Specimen, the
 record that saves, loads and compares itself by its file layout.
 
-The file format that stores it is studies/specimen_io.py (the public module: import these
+The file format that stores it is studies/specimen/format.py (the public module: import these
 from there); docs/specimen_format.md describes both. Names: one spelling per quantity
-(studies/parameters.py): the per-particle density is density_kg_m3, a wall's Young modulus
+(studies/core/parameters.py): the per-particle density is density_kg_m3, a wall's Young modulus
 young_Pa, and the material dict uses MATERIAL_KEYS; the spellings of version-1 files
 (LEGACY_MATERIAL_NAMES, a wall's E_Pa) are renamed on construction.
 """
@@ -16,11 +16,12 @@ import dataclasses
 import datetime as _dt
 import json
 import math
-import os
 import subprocess
 from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
+
+from studies import REPO_ROOT
 
 # Contact flag bits (ContactHistory.flags)
 FLAG_SLIDING = 1        # contact was sliding (Coulomb limit active) at save time
@@ -108,7 +109,7 @@ def _int_array(value: Any, name: str, shape: Tuple[int, ...], dtype: str = "<i8"
 
 def _git_info(repo: Optional[str] = None) -> Tuple[Optional[str], Optional[bool]]:
     """(commit, dirty) of the repository holding this file, or (None, None). Read-only git."""
-    repo = repo or os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    repo = repo or str(REPO_ROOT)
     try:
         r = subprocess.run(["git", "-C", repo, "rev-parse", "--verify", "-q", "HEAD"], capture_output=True,
                            text=True, timeout=10)

@@ -1,8 +1,8 @@
 """Campaign tables on Slurm: one array task per yade-batch table row, the summarizer after them.
 
-    /usr/bin/python3 -m studies.slurm submit TABLE SCRIPT [--logs DIR] [--time H:MM:SS] [--mem MB]
+    /usr/bin/python3 -m studies.cluster.slurm submit TABLE SCRIPT [--logs DIR] [--time H:MM:SS] [--mem MB]
                                                           [--summary CMD | --no-summary] [--dry-run]
-    /usr/bin/python3 -m studies.slurm status TABLE [--logs DIR]
+    /usr/bin/python3 -m studies.cluster.slurm status TABLE [--logs DIR]
 
 Each task runs exactly what yade-batch runs for its row: `yade -n -j T -x SCRIPT` from the
 directory of submission, with YADE_BATCH=TABLE:LINE (yade.utils.readParamsFromTable reads the
@@ -17,7 +17,7 @@ bit (tests/test_slurm.py). `--signal=TERM@120` asks for the signal two minutes b
 limit as well.
 
 The campaign's report runs as a job that depends on the array (afterany); the campaign
-registry (studies.campaigns) names it, and the row checks and estimator, per entry script. Every submission is recorded in LOGS/submission_<jobid>.json
+registry (studies.core.campaigns) names it, and the row checks and estimator, per entry script. Every submission is recorded in LOGS/submission_<jobid>.json
 (table SHA-256, rows, job ids); none is overwritten, and a table whose earlier submission
 still has tasks pending or running is refused.
 """
@@ -35,9 +35,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from studies import campaigns
-
-ROOT = Path(__file__).resolve().parents[1]
+from studies.core import campaigns
 
 DEFAULT_TIME_S = 24 * 3600.0   # requests for rows that are not estimated
 DEFAULT_MEM_MB = 2000
@@ -188,7 +186,7 @@ def array_script(table, script, rows, logs, time_s, mem_mb, workdir) -> str:
         f"#SBATCH --output={q(str(Path(logs) / 'slurm_%A_%a.out'))}",
         "#SBATCH --requeue",
         "#SBATCH --signal=TERM@120",
-        "# written by studies/slurm.py: one task per table row, as yade-batch runs it",
+        "# written by studies/cluster/slurm.py: one task per table row, as yade-batch runs it",
         f"cd {q(str(workdir))}",
         "LINES=(" + " ".join(str(r["line"]) for r in rows) + ")",
         "NAMES=(" + " ".join(q(r["description"]) for r in rows) + ")",
@@ -214,7 +212,7 @@ def _active_tasks(job_id) -> list:
 
 def requests(script_name, rows, cfgs, time_s=None, mem_mb=None) -> tuple:
     """(wall s, memory MB, per-row estimates) of the array: time_s and mem_mb as given, else
-    estimated per row (studies.slurm_estimate) for the campaign-1 scripts and the largest taken,
+    estimated per row (studies.cluster.slurm_estimate) for the campaign-1 scripts and the largest taken,
     else DEFAULT_TIME_S / DEFAULT_MEM_MB; a row's max_wall caps its time."""
     import importlib
     camp = campaigns.by_script(script_name)
@@ -325,14 +323,14 @@ def status(table, logs=None) -> list:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.slurm", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.cluster.slurm", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     s = sub.add_parser("submit", help="submit a table as a job array, and its summary after it")
     s.add_argument("table")
     s.add_argument("script")
     s.add_argument("--logs", default=None, help="row logs and records (default results/slurm/<table>)")
     s.add_argument("--time", default=None, help="wall time per task, H:MM:SS (default: estimated from the rows, "
-                                                "studies.slurm_estimate; 24 h for other scripts)")
+                                                "studies.cluster.slurm_estimate; 24 h for other scripts)")
     s.add_argument("--mem", type=int, default=None, help="memory per task, MB (default: estimated; 2000 for other scripts)")
     g = s.add_mutually_exclusive_group()
     g.add_argument("--summary", default=None, help="the summary command (default: the campaign's summarizer)")
@@ -367,7 +365,7 @@ def main(argv=None):
                 cyc = f"{r['cycles']:.3f}" if r["cycles"] is not None else "-"
                 print(f"{r['task']:>4}  {r['state']:<10} {r['restarts']:>8} {cyc:>8}  {r['description']}")
     except SlurmError as exc:
-        print(f"studies.slurm: {exc}", file=sys.stderr)
+        print(f"studies.cluster.slurm: {exc}", file=sys.stderr)
         return 2
     return 0
 

@@ -1,11 +1,11 @@
 """YADE reference runs of the thesis contact law (CohFrictMat), run INSIDE yade.
 
-    yade -n -j1 -x studies/yade_reference.py --mode bench    --packing P.npz --params '{...}' --out R.json
-    yade -n -j1 -x studies/yade_reference.py --mode dump1    --packing P.npz --params '{...}' --out C.npz
-    yade -n -j1 -x studies/yade_reference.py --mode makepack --params '{"n": 2000}' --out P.npz
+    yade -n -j1 -x studies/interop/yade_reference.py --mode bench    --packing P.npz --params '{...}' --out R.json
+    yade -n -j1 -x studies/interop/yade_reference.py --mode dump1    --packing P.npz --params '{...}' --out C.npz
+    yade -n -j1 -x studies/interop/yade_reference.py --mode makepack --params '{"n": 2000}' --out P.npz
 
 (--params takes a JSON string or the path of a JSON file.) Plain-python callers use
-studies/yade_runner.py, which launches these in a subprocess. See docs/yade_reference.md.
+studies/interop/yade_runner.py, which launches these in a subprocess. See docs/yade_reference.md.
 
 Modes
 -----
@@ -46,7 +46,7 @@ import time
 
 import numpy as np
 
-from studies.yade_host import in_yade
+from studies.core.yade_host import in_yade
 
 STRESS_CONVENTION = "compression-positive (sigma = -utils.getStress(); YADE is tension-positive)"
 
@@ -444,7 +444,7 @@ def run_dump1(pk, p, out_npz):
     d["iter"] = np.array(O.iter)
     d["n_particles"] = np.array(len(pk["radii_m"]))
     d["header"] = np.array(
-        "YADE %s one-step dump (studies/yade_reference.py --mode dump1). Forces Fn_N/Fs_N act on id2 "
+        "YADE %s one-step dump (studies/interop/yade_reference.py --mode dump1). Forces Fn_N/Fs_N act on id2 "
         "(id1 gets -(Fn+Fs)); normal points id1->id2; branch = x2 + H cellDist - x1; "
         "contact point = x1 + (R1 - un/2) n; moment_on_id1 = -(M_bend + M_twist). "
         "Forces are those of step 0 (positions and velocities as given); pos/vel_after are "
@@ -538,7 +538,7 @@ def run_makepack(p, out_npz):
         "solid_fraction": np.array(Vs / abs(np.linalg.det(H))),
         "n_contacts": np.array(nc),
         "header": np.array(
-            "Test packing made by YADE %s (studies/yade_reference.py --mode makepack): makeCloud + "
+            "Test packing made by YADE %s (studies/interop/yade_reference.py --mode makepack): makeCloud + "
             "isotropic strain-rate servo, mu=%g, E=%g Pa, r_k=%g, mass-scaled x%g during compaction; "
             "velocities are fluctuations (affine part removed). stress_Pa and p_Pa are "
             "compression-positive." % (yade_version(), p["mu_compaction"], p["young"], p["poisson"],
@@ -552,7 +552,7 @@ def run_makepack(p, out_npz):
 
 
 def main(argv):
-    ap = argparse.ArgumentParser(prog="yade -n -jT -x studies/yade_reference.py")
+    ap = argparse.ArgumentParser(prog="yade -n -jT -x studies/interop/yade_reference.py")
     ap.add_argument("--mode", choices=("bench", "dump1", "makepack"), default="bench")
     ap.add_argument("--packing", default=None)
     ap.add_argument("--params", default="")

@@ -8,7 +8,7 @@ consolidation target, with one spelling per quantity everywhere in the study lay
 `stiffness_ratio` is k_t/k_n; `poisson_nu` is the thesis's Poisson ratio, which the law does
 not use. A campaign's loading (strain paths, rates, stops) is in its own package
 (studies/campaign1/config.py). Specimen files made before this record wrote the older
-names (density_kg_per_m3, E_Pa, nu, mu_s, mu_d, r_k, mu_r, wall_E_Pa); studies.specimen_io
+names (density_kg_per_m3, E_Pa, nu, mu_s, mu_d, r_k, mu_r, wall_E_Pa); studies.specimen.format
 reads both and writes these.
 """
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any, Dict, Optional
 
 import engine_ext as ee
 
-# The Verlet skin of every specimen preparation (studies.specimen, studies.prepare, the pours of
+# The Verlet skin of every specimen preparation (studies.specimen, studies.specimen.prepare, the pours of
 # campaign 2): 0.15 of the largest diameter, the engine's default when these procedures were
 # versioned. The skin decides when the cell wraps positions, hence round-off, and a stress-servoed
 # preparation turns round-off into another specimen (K0 0.613 -> 0.593 for the quick e = 0.79
@@ -56,7 +56,7 @@ class Campaign:
                            mu_rolling=self.mu_rolling if mu_rolling is None else mu_rolling)
 
     def material_record(self) -> Dict[str, Any]:
-        """The `material` dict of a specimen file (studies.specimen_io.MATERIAL_KEYS)."""
+        """The `material` dict of a specimen file (studies.specimen.format.MATERIAL_KEYS)."""
         return {"density_kg_m3": self.density_kg_m3, "young_Pa": self.young_Pa, "poisson_nu": self.poisson_nu,
                 "mu": self.mu, "restitution": self.restitution, "stiffness_ratio": self.stiffness_ratio,
                 "mu_rolling": self.mu_rolling, "wall_young_Pa": self.wall_young_Pa}

@@ -116,7 +116,7 @@ def write_data(path, positions_m, radii_m, cell_H_m, density_kg_m3, triclinic: b
     s = np.linalg.solve(H, x.T).T
     s -= np.floor(s)
     xw = s @ H.T
-    lines = ["LAMMPS data file from studies.peers.lammps (SI units)", "",
+    lines = ["LAMMPS data file from studies.interop.lammps (SI units)", "",
              f"{len(r)} atoms", "1 atom types", "",
              f"0.0 {b['lx']:.17g} xlo xhi", f"0.0 {b['ly']:.17g} ylo yhi", f"0.0 {b['lz']:.17g} zlo zhi",
              ] + ([f"{b['xy']:.17g} {b['xz']:.17g} {b['yz']:.17g} xy xz yz"] if triclinic else []) + [
@@ -168,7 +168,7 @@ def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, ga
 
     forces_dump: write per-atom forces and torques at the initial positions (`run 0`) there.
     thermo_every > 0: the stress tensor (compression-positive, Pa) every so many steps."""
-    out = ["# engine_ext bench peer: the thesis law mapped onto pair_style granular (studies/peers/lammps.py)"]
+    out = ["# engine_ext bench peer: the thesis law mapped onto pair_style granular (studies/interop/lammps.py)"]
     out += _setup(law, data_file, dt_s, skin_fraction)
     out += ["fix integrate all nve/sphere"] + _STRESS + [f"thermo {thermo_every if thermo_every > 0 else max(1, steps)}"]
     if forces_dump:
@@ -194,7 +194,7 @@ def cycle_deck(law: dict, data_file: str, dt_s: float, steps: int, gamma_zx: flo
     that the peculiar velocity obeys m dv'/dt = F. rolling=False drops the rolling and twisting
     springs (the engine's rolling slot off)."""
     w = 2.0 * math.pi * frequency_hz
-    out = ["# one cycle of constant-volume simple shear with the streaming profile (studies/peers/lammps.py)"]
+    out = ["# one cycle of constant-volume simple shear with the streaming profile (studies/interop/lammps.py)"]
     out += _setup(law, data_file, dt_s, rolling=rolling)
     out += [
         f"velocity all ramp vx 0.0 {gamma_zx * w * lz_m:.17g} z 0.0 {lz_m:.17g} sum yes units box",

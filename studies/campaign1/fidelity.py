@@ -1,7 +1,7 @@
 """Campaign 1 fidelity matrix (issue 9): one table and one figure per diagnostic cell, from the
 runs its yade-batch tables wrote.
 
-    /usr/bin/python3 studies/campaign1_fidelity.py [--out results/campaign1_fidelity]
+    /usr/bin/python3 -m studies.campaign1.fidelity [--out results/campaign1_fidelity]
 
 Cells (each variant: a run folder and a filter on its summary.json files; tables in
 studies/tables/):
@@ -31,12 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+from studies import REPO_ROOT as ROOT
 from studies.campaign1 import report as SC
 from studies.campaign1.config import WALL_LAYER, interior_e_of_box, layer_share
 from studies.campaign1.measures import collapse_index
 from studies.campaign1.outputs import boundary_of, rnde_of
-
-ROOT = Path(__file__).resolve().parents[1]
 
 R = "results/campaign1/"
 F240 = dict(root=R + "rate/f240")
@@ -135,7 +134,7 @@ def gather():
 
 def markdown(cells):
     L = ["# Campaign 1 fidelity matrix", "",
-         "Written by `studies/campaign1_fidelity.py` from the runs of the tables in studies/tables/. Quick mode: "
+         "Written by `studies/campaign1/fidelity.py` from the runs of the tables in studies/tables/. Quick mode: "
          "2000 spheres unless N says otherwise, frequency as given (the thesis: 5 Hz, 16,672 spheres). p' in kPa, "
          "compression-positive. PT: the runner's operational phase transformation (summary.json "
          "`max_inertial_number_definition`). Collapse: the output at the start of the interval with the largest "
@@ -211,12 +210,12 @@ def wall_layers(out):
     same wall layer means for the thesis's 25 d box: its interior e for a whole-box e of 0.79 and
     0.75, the layer's solid-fraction deficit taken as measured here. Markdown lines, a dict and
     OUT/wall_layers.png; nothing when the box specimen is not made."""
-    from studies import specimen_io
+    from studies.specimen import format as specimen_format
     from studies.campaign1 import box
     p = ROOT / BOX_SPECIMEN
     if not p.is_file():
         return [f"(no box specimen at {BOX_SPECIMEN}: run studies/tables/campaign1_emeaning.table)"], {}
-    spec = specimen_io.load_specimen(str(p))
+    spec = specimen_format.load_specimen(str(p))
     L = np.diag(np.asarray(spec.cell_H_m))
     prof = box.wall_layer_profile(spec.positions_m, spec.radii_m, L)
     e_box = float(spec.summary()["void_ratio"])

@@ -22,7 +22,8 @@ import json
 import math
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from studies import REPO_ROOT as ROOT
+
 SAFETY_TIME = 2.0          # cluster nodes and shared machines differ from where pps was measured
 SAFETY_MEM = 1.5
 MARGIN_S = 900.0           # specimen (made on first use), outputs, figures

@@ -25,7 +25,7 @@ def wait_if_batch() -> None:
 def file_error_line(exc):
     """One line for a file error: the file and what is wrong with it; None if exc is not one."""
     from engine_ext.state_io import StateFileError
-    from studies.specimen_io import SpecimenFileError
+    from studies.specimen.format import SpecimenFileError
     if isinstance(exc, (SpecimenFileError, StateFileError)):
         return str(exc).splitlines()[0]
     if isinstance(exc, OSError) and exc.filename:

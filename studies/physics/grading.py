@@ -60,7 +60,7 @@ from typing import Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-DATA_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+DATA_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")   # studies/data
 TOYOURA_CSV = os.path.join(DATA_DIR, "toyoura_grading.csv")
 
 MEAN_DEFINITIONS = {
@@ -337,7 +337,7 @@ def mass_passing_of_sample(diameters_m: np.ndarray, sizes_m: Sequence[float]) ->
 
 
 def _report() -> str:
-    """Text report of the Toyoura figures (python -m studies.grading)."""
+    """Text report of the Toyoura figures (python -m studies.physics.grading)."""
     t0 = load_toyoura()
     lines = ["Toyoura curve (natural scale): " +
              ", ".join(f"{k}={v * 1e3:.4f} mm" if k != "Uc" else f"Uc={v:.3f}" for k, v in mean_sizes(t0).items())]

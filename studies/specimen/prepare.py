@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 import engine_ext as ee
-from studies.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
+from studies.core.parameters import PREPARATION_SKIN_FRACTION  # a specimen is a function of its key
 
 
 def random_cloud(n: int, radii_m, solid_fraction: float = 0.30, seed: int = 0, max_tries: int = 2000):
@@ -161,6 +161,7 @@ def make_specimen(n: int = 2000, diameter_m: float = 1.8e-3, young_Pa: float = 1
     o = sim.options
     o.local_damping = 0.0
     sim.options = o
+    # procedure: the name as first recorded in specimen provenance (kept; this module moved from studies/prepare.py)
     record = dict(procedure="studies.prepare.make_specimen", n=n, diameter_m=diameter_m, young_Pa=young_Pa,
                   density_kg_m3=density_kg_m3, mu=mu, mu_rolling=mu_rolling, restitution=restitution,
                   mu_compaction=mu_compaction, target_Pa=target_Pa, seed=seed, converged=ok,

@@ -173,7 +173,7 @@ def write_cell_vtk(path: str, H_m, origin_m=(0.0, 0.0, 0.0), binary: bool = Fals
 
 def export_specimen_vtk(spec, basename: str, binary: bool = False,
                         scalars: Optional[Dict[str, Sequence[float]]] = None) -> Tuple[str, str]:
-    """Write `<basename>_spheres.vtk` and `<basename>_cell.vtk` for a studies.specimen_io.Specimen.
+    """Write `<basename>_spheres.vtk` and `<basename>_cell.vtk` for a studies.specimen.format.Specimen.
 
     Point data: radius, velocity, spin, particle id, density (if per particle) and `scalars`."""
     sc = {"id": np.arange(spec.n_particles, dtype=float)}

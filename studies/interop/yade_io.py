@@ -1,4 +1,4 @@
-"""Round trip between specimen files (studies.specimen_io) and YADE 2023.02a scenes.
+"""Round trip between specimen files (studies.specimen.format) and YADE 2023.02a scenes.
 
 specimen_to_yade(spec, O=None, ...) builds the scene: spheres with a FrictMat (or any
 material you pass), the periodic cell (O.periodic, O.cell.hSize = H, O.cell.velGrad = L),
@@ -40,7 +40,7 @@ With material=None a FrictMat is made from spec.material:
   young <- young_Pa, poisson <- stiffness_ratio (YADE's Ip2_FrictMat_FrictMat_FrictPhys uses
   ks = kn·poisson, so `poisson` is the shear-to-normal stiffness ratio, see
   reference/yade_notes.md), frictionAngle <- atan(mu), density <- density_kg_m3 (a dict with
-  the names of version-1 files is read through specimen_io.canonical_material); missing keys fall back to
+  the names of version-1 files is read through studies.specimen.format.canonical_material); missing keys fall back to
   DEFAULT_MATERIAL and the values used are returned. Pass a dict of FrictMat attributes or
   a YADE Material instance to override. Walls get a copy with young = the wall's young_Pa when given.
 
@@ -58,7 +58,7 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from studies.specimen_io import ContactHistory, Specimen, canonical_material, friction, make_provenance
+from studies.specimen.format import ContactHistory, Specimen, canonical_material, friction, make_provenance
 
 YADE_PY_PATH = "/usr/lib/x86_64-linux-gnu/yade-double/py"
 

@@ -12,9 +12,9 @@ order) and the JSON-valued content (material, provenance, wall names).
 
 Conventions (docs/CONVENTIONS.md): SI units; the cell matrix H has the cell
 vectors as **columns** (as YADE's ``O.cell.hSize``); stresses stored here are
-**compression-positive** (YADE is tension-positive; studies.yade_io converts).
+**compression-positive** (YADE is tension-positive; studies.interop.yade_io converts).
 
-Public API (the record itself is studies/specimen_data.py; Specimen adds its file here)
+Public API (the record itself is studies/specimen/record.py; Specimen adds its file here)
 ----------
 Specimen (dataclass)            .save(path), Specimen.load(path), .summary(),
                                 .validate(), .equals(other), .effective_box()
@@ -26,8 +26,9 @@ make_provenance(procedure, parameters=None, seed=None, engine_version=None)
 canonical_material(material), friction(material)   the material dict under the names below
 SpecimenFileError, UnsupportedVersionError
 FORMAT_NAME, FORMAT_VERSION, supported_versions()
+describe(path)                  summary, material and provenance as JSON (`-m studies.specimen inspect`)
 
-Names: one spelling per quantity (studies.parameters): the per-particle density array is
+Names: one spelling per quantity (studies.core.parameters): the per-particle density array is
 density_kg_m3, a wall's Young modulus young_Pa, and the material dict uses MATERIAL_KEYS.
 Version 1 files (density_kg_per_m3, wall_E_Pa and the material names of LEGACY_MATERIAL_NAMES)
 are migrated on load (1 -> 2); files are written as version 2.
@@ -43,13 +44,13 @@ import os
 import struct
 import tempfile
 import zipfile
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, Tuple
 
 import numpy as np
 
-from studies.specimen_data import (FLAG_ROLLING_LIMIT, FLAG_SLIDING, LEGACY_MATERIAL_NAMES, MATERIAL_KEYS,
-                                   STRESS_CONVENTION, ContactHistory, SpecimenRecord, _canonical_json, canonical_material,
-                                   friction, make_provenance)
+from studies.specimen.record import (FLAG_ROLLING_LIMIT, FLAG_SLIDING, LEGACY_MATERIAL_NAMES, MATERIAL_KEYS,
+                                     STRESS_CONVENTION, ContactHistory, SpecimenRecord, _canonical_json,
+                                     canonical_material, friction, make_provenance)
 
 __all__ = ["ContactHistory", "FLAG_ROLLING_LIMIT", "FLAG_SLIDING", "FORMAT_NAME", "FORMAT_VERSION",
            "LEGACY_MATERIAL_NAMES", "MATERIAL_KEYS", "STRESS_CONVENTION", "Specimen", "SpecimenFileError",
@@ -91,7 +92,7 @@ _RENAMED_V1 = {"density_kg_per_m3": "density_kg_m3", "wall_E_Pa": "wall_young_Pa
 
 @dataclasses.dataclass(eq=False)
 class Specimen(SpecimenRecord):
-    """The specimen record (studies.specimen_data.SpecimenRecord) with its file: save, load, and
+    """The specimen record (studies.specimen.record.SpecimenRecord) with its file: save, load, and
     equality as the file stores it."""
 
     def equals(self, other: "Specimen") -> bool:
@@ -197,7 +198,7 @@ def _build_meta(arrays: Dict[str, np.ndarray], content: dict) -> dict:
             "contacts": "partner of contact c is x_j + H*shift; j<0 is wall (-j-1); ft_N, mr_Nm act on particle i",
         },
         "written_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-        "writer": "studies.specimen_io",
+        "writer": "studies.specimen_io",   # the writer as first recorded in every file's meta (kept)
     }
 
 
@@ -282,7 +283,7 @@ def _upgrade_0_to_1(arrays: Dict[str, np.ndarray], meta: dict) -> Tuple[Dict[str
 
 
 def _upgrade_1_to_2(arrays: Dict[str, np.ndarray], meta: dict) -> Tuple[Dict[str, np.ndarray], dict]:
-    """Version 2 spells each quantity once (studies.parameters): the arrays density_kg_per_m3 and
+    """Version 2 spells each quantity once (studies.core.parameters): the arrays density_kg_per_m3 and
     wall_E_Pa become density_kg_m3 and wall_young_Pa, the material dict takes MATERIAL_KEYS."""
     out = {_RENAMED_V1.get(k, k): v for k, v in arrays.items()}
     meta = dict(meta)
@@ -485,16 +486,9 @@ def _from_arrays(arrays: Dict[str, np.ndarray], meta: dict) -> Specimen:
     )
 
 
-def _main(argv: Optional[Sequence[str]] = None) -> int:
-    import argparse
-    ap = argparse.ArgumentParser(description="Inspect a dem-specimen file")
-    ap.add_argument("path")
-    args = ap.parse_args(argv)
-    spec = load_specimen(args.path)
-    print(json.dumps({"summary": spec.summary(), "material": spec.material, "provenance": spec.provenance},
-                     indent=2, sort_keys=True))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(_main())
+def describe(path: str) -> str:
+    """Summary, material and provenance of a specimen file as JSON (`python3 -m studies.specimen
+    inspect FILE`: the package's command line, since running this module with -m would load it twice)."""
+    spec = load_specimen(path)
+    return json.dumps({"summary": spec.summary(), "material": spec.material, "provenance": spec.provenance},
+                      indent=2, sort_keys=True)

@@ -1,4 +1,4 @@
-"""Specimen file format, grading and VTK export (no engine, no YADE needed)."""
+"""Specimen file format, grading and VTK export (no engine run, no YADE needed)."""
 import io
 import json
 import os
@@ -7,9 +7,11 @@ import zipfile
 import numpy as np
 import pytest
 
-from studies import grading, specimen_io, vtk_export
-from studies.specimen_io import (FLAG_ROLLING_LIMIT, FLAG_SLIDING, ContactHistory, Specimen, SpecimenFileError,
-                                 UnsupportedVersionError, load_specimen, make_provenance)
+from studies.interop import vtk_export
+from studies.physics import grading
+from studies.specimen import format as specimen_format
+from studies.specimen.format import (FLAG_ROLLING_LIMIT, FLAG_SLIDING, ContactHistory, Specimen, SpecimenFileError,
+                                     UnsupportedVersionError, load_specimen, make_provenance)
 
 
 def make_spec(n=50, seed=0, walls=False):
@@ -75,8 +77,8 @@ def test_round_trip_bitwise(tmp_path, walls):
     s.save(str(p))
     t = Specimen.load(str(p))
     assert_same(s, t)
-    meta = specimen_io.read_meta(str(p))
-    assert meta["format"] == "dem-specimen" and meta["format_version"] == specimen_io.FORMAT_VERSION
+    meta = specimen_format.read_meta(str(p))
+    assert meta["format"] == "dem-specimen" and meta["format_version"] == specimen_format.FORMAT_VERSION
     assert meta["arrays"]["positions_m"] == {"dtype": "<f8", "shape": [50, 3]}
     assert len(meta["checksum"]["hexdigest"]) == 64
     assert "COMPRESSION-POSITIVE" in meta["conventions"]["stress"]
@@ -249,7 +251,7 @@ def _as_version1(arrays, meta):
     meta["material"] = {"E_Pa": 1e8, "nu": 0.3, "mu_s": 0.5, "mu_d": 0.5, "restitution": 0.3, "r_k": 1.0,
                         "mu_r": 0.35, "density_kg_per_m3": 2650.0, "wall_E_Pa": 1e9, "list": [1, 2.5]}
     content = {"material": meta["material"], "provenance": meta["provenance"], "wall_names": meta["wall_names"]}
-    meta["checksum"]["hexdigest"] = specimen_io._checksum(arrays, content)
+    meta["checksum"]["hexdigest"] = specimen_format._checksum(arrays, content)
 
 
 @pytest.mark.parametrize("walls", [False, True])
@@ -268,7 +270,7 @@ def test_version1_file_loads_under_the_new_names(tmp_path, walls):
     assert [w["young_Pa"] for w in t.walls] == [w["young_Pa"] for w in s.walls]
     q = str(tmp_path / "v2.npz")
     t.save(q)
-    meta = specimen_io.read_meta(q)
+    meta = specimen_format.read_meta(q)
     assert meta["format_version"] == 2 and "density_kg_m3" in meta["arrays"] and "density_kg_per_m3" not in meta["arrays"]
 
 
@@ -278,10 +280,10 @@ def test_material_names_read_both_write_new():
     s = Specimen(positions_m=[[0.001, 0.002, 0.003]], radii_m=[0.0005], cell_H_m=np.eye(3) * 0.01,
                  material={"E_Pa": 2e8, "mu_s": 0.4, "mu_d": 0.3, "r_k": 0.5})
     assert s.material == {"young_Pa": 2e8, "mu_static": 0.4, "mu_dynamic": 0.3, "stiffness_ratio": 0.5}
-    assert specimen_io.friction(s.material) == (0.4, 0.3)
-    assert specimen_io.friction(specimen_io.canonical_material({"mu_s": 0.5, "mu_d": 0.5})) == (0.5, 0.5)
+    assert specimen_format.friction(s.material) == (0.4, 0.3)
+    assert specimen_format.friction(specimen_format.canonical_material({"mu_s": 0.5, "mu_d": 0.5})) == (0.5, 0.5)
     with pytest.raises(ValueError, match=r"'E_Pa' and 'young_Pa' name the same quantity"):
-        specimen_io.canonical_material({"young_Pa": 1e8, "E_Pa": 2e8})
+        specimen_format.canonical_material({"young_Pa": 1e8, "E_Pa": 2e8})
     w = Specimen(positions_m=[[0.001, 0.002, 0.003]], radii_m=[0.0005], cell_H_m=np.eye(3) * 0.01,
                  periodic=(True, True, False), walls=[{"axis": 2, "position_m": 0.0, "E_Pa": 1e9}])
     assert w.walls[0]["young_Pa"] == 1e9 and "E_Pa" not in w.walls[0]
@@ -302,7 +304,7 @@ def test_version0_interchange_packing_migrates(tmp_path):
     # saved again, it is a current-version file
     q = str(tmp_path / "upgraded.npz")
     s.save(q)
-    assert specimen_io.read_meta(q)["format_version"] == specimen_io.FORMAT_VERSION
+    assert specimen_format.read_meta(q)["format_version"] == specimen_format.FORMAT_VERSION
 
 
 def test_fabricated_v2_to_v3_upgrade_chain(tmp_path, monkeypatch):
@@ -316,9 +318,9 @@ def test_fabricated_v2_to_v3_upgrade_chain(tmp_path, monkeypatch):
         meta["format_version"] = 3
         meta["material"] = dict(meta["material"], added_in_v3=True)
         return arrays, meta
-    monkeypatch.setattr(specimen_io, "FORMAT_VERSION", 3)
-    monkeypatch.setitem(specimen_io.UPGRADERS, 2, up_2_to_3)
-    assert specimen_io.supported_versions() == (0, 1, 2, 3)
+    monkeypatch.setattr(specimen_format, "FORMAT_VERSION", 3)
+    monkeypatch.setitem(specimen_format.UPGRADERS, 2, up_2_to_3)
+    assert specimen_format.supported_versions() == (0, 1, 2, 3)
     s = load_specimen(p)
     assert calls == [2]
     assert s.material["added_in_v3"] is True
@@ -332,8 +334,8 @@ def test_fabricated_v2_to_v3_upgrade_chain(tmp_path, monkeypatch):
 def test_version_gap_is_refused(tmp_path, monkeypatch):
     """Without an upgrade function for 2 -> 3, a v3 reader refuses v2 files."""
     p = _saved(tmp_path)
-    monkeypatch.setattr(specimen_io, "FORMAT_VERSION", 3)
-    assert specimen_io.supported_versions() == (3,)
+    monkeypatch.setattr(specimen_format, "FORMAT_VERSION", 3)
+    assert specimen_format.supported_versions() == (3,)
     with pytest.raises(UnsupportedVersionError, match="format_version 2 is not supported"):
         load_specimen(p)
 
@@ -352,7 +354,7 @@ def test_atomic_save_keeps_previous_file_on_failure(tmp_path, monkeypatch):
         fh.write(buf.getvalue()[: len(buf.getvalue()) // 2])  # partial write, then the "crash"
         fh.flush()
         raise OSError("simulated disk failure mid-write")
-    monkeypatch.setattr(specimen_io, "_write_npz", failing_write)
+    monkeypatch.setattr(specimen_format, "_write_npz", failing_write)
     with pytest.raises(OSError, match="simulated"):
         make_spec(seed=2).save(p)
     assert open(p, "rb").read() == before
@@ -368,7 +370,7 @@ def test_atomic_save_interrupted_by_keyboardinterrupt(tmp_path, monkeypatch):
     def interrupted(fh, arrays):
         fh.write(b"PK\x03\x04partial")
         raise KeyboardInterrupt
-    monkeypatch.setattr(specimen_io, "_write_npz", interrupted)
+    monkeypatch.setattr(specimen_format, "_write_npz", interrupted)
     with pytest.raises(KeyboardInterrupt):
         make_spec(seed=2).save(p)
     assert open(p, "rb").read() == before
@@ -432,7 +434,7 @@ def test_invalid_content_in_file_is_a_file_error(tmp_path):
         r = arrays["radii_m"].copy()
         r[0] = -1.0
         arrays["radii_m"] = r
-        meta["checksum"]["hexdigest"] = specimen_io._checksum(
+        meta["checksum"]["hexdigest"] = specimen_format._checksum(
             arrays, {"material": meta["material"], "provenance": meta["provenance"], "wall_names": meta["wall_names"]})
     _rewrite(p, mutate)
     with pytest.raises(SpecimenFileError, match="radii_m"):

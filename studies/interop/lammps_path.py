@@ -1,11 +1,11 @@
 """A campaign-1 path as a LAMMPS input deck: the run's own specimen, the mapped law of
-studies.peers.lammps, and the path's F(t) as `fix deform` with variable lengths and tilts.
+studies.interop.lammps, and the path's F(t) as `fix deform` with variable lengths and tilts.
 
-    /usr/bin/python3 -m studies.peers.lammps_path export --path Rayleigh_RSN1 --e 0.79 --out DIR
-    /usr/bin/python3 -m studies.peers.lammps_path run DIR [--ranks 2]   # lmp, then read back
-    /usr/bin/python3 -m studies.peers.lammps_path read DIR              # a run made elsewhere (srun)
-    /usr/bin/python3 -m studies.peers.lammps_path engine DIR [--with-history]   # engine_ext, same path
-    /usr/bin/python3 -m studies.peers.lammps_path compare DIR/<label> DIR/engine_ext/<label> ...
+    /usr/bin/python3 -m studies.interop.lammps_path export --path Rayleigh_RSN1 --e 0.79 --out DIR
+    /usr/bin/python3 -m studies.interop.lammps_path run DIR [--ranks 2]   # lmp, then read back
+    /usr/bin/python3 -m studies.interop.lammps_path read DIR              # a run made elsewhere (srun)
+    /usr/bin/python3 -m studies.interop.lammps_path engine DIR [--with-history]   # engine_ext, same path
+    /usr/bin/python3 -m studies.interop.lammps_path compare DIR/<label> DIR/engine_ext/<label> ...
 
 Axes. The engine prescribes F = [[exp(a), 0, g_zx], [g_xy, 1, g_yz], [0, 0, exp(-a)]] on the
 consolidated cell (studies.campaign1.paths); g_xy tilts the cell's x vector towards y, which
@@ -14,7 +14,7 @@ image with LAMMPS axes (X, Y, Z) = engine (y, x, z): then H = F H0 is upper-tria
 lx = Ly0, ly = Lx0 exp(a), lz = Lz0 exp(-a), xy = g_xy Lx0, xz = g_yz Lz0, yz = g_zx Lz0.
 Velocities map as vectors, spins as axial vectors (omega_L = -P omega: the swap has det -1);
 the law is mirror-symmetric, so the mirrored run is the same physics. Everything read back is
-mapped to engine axes again (studies.peers.lammps_readback). The engine moves its cell by step
+mapped to engine axes again (studies.interop.lammps_readback). The engine moves its cell by step
 maps F(t + dt) F(t)^-1, so its cell is F(t) F(0)^-1 H0; so is the deck's (this differs from F
 only without a ramp, where a cosine component would start at its amplitude).
 
@@ -42,9 +42,9 @@ from pathlib import Path
 
 import numpy as np
 
-from studies.peers import lammps
-from studies.peers.lammps_export import (CONTACTS, CONTACTS_FINAL, DATA, DECK, MANIFEST, PERM,  # noqa: F401
-                                          THERMO, velocity_gradient)
+from studies.interop import lammps
+from studies.interop.lammps_export import (CONTACTS, CONTACTS_FINAL, DATA, DECK, MANIFEST, PERM, THERMO,  # noqa: F401
+                                           velocity_gradient)
 
 # the deck's own differences besides the law's (lammps.LAW_DIFFERENCES)
 DECK_DIFFERENCES = [
@@ -96,7 +96,7 @@ def path_deck(cfg, law, dt_s, H0_eng, n_steps, n_out, p_liq_Pa, contacts_every=1
     Lx0, Ly0, Lz0 = (float(H0_eng[k, k]) for k in range(3))
     lines = [f"# campaign-1 path {cfg['path']} at e = {cfg['e_label']:g} ({cfg['label']}), f = {f:g} Hz, "
              f"ramp {R:g} cycles, amplitudes {json.dumps(amp)}, phases {json.dumps(ph)} rad",
-             "# written by studies/peers/lammps_path.py; LAMMPS axes X, Y, Z = engine y, x, z (mirror image)",
+             "# written by studies/interop/lammps_path.py; LAMMPS axes X, Y, Z = engine y, x, z (mirror image)",
              "# where LAMMPS's law and this deck differ from the thesis's, term by term:"]
     lines += [f"#   {t}: thesis/engine_ext: {a}; LAMMPS: {b}" for t, a, b in lammps.LAW_DIFFERENCES + DECK_DIFFERENCES]
     lines += lammps._setup(law, DATA, dt_s, rolling=rolling, twisting=twisting)
@@ -200,9 +200,9 @@ def export(cfg, outdir, tile=1, contacts_every=1, cycles=None, quiet=False, roll
     replicates the periodic specimen tile times along each axis. rolling=False drops the
     rolling and twisting springs, twisting=False the twisting one, mu overrides the Coulomb coefficient (terms switched off for
     the cross-check, verify/crosslammps_path.py). Returns the manifest."""
-    from studies import specimen_io
+    from studies.specimen import format as specimen_format
     from studies.campaign1.specimens import make_simulation, run_specimen, specimen_void_ratio
-    from studies.parameters import campaign
+    from studies.core.parameters import campaign
     tile = int(tile)
     if not 1 <= tile <= 20:
         raise DeckExportError(f"tile must be an integer in [1, 20], got {tile}")
@@ -253,7 +253,7 @@ def export(cfg, outdir, tile=1, contacts_every=1, cycles=None, quiet=False, roll
                dt_s=dt, n_steps=n_steps, steps_per_output=n_out, contacts_every_outputs=int(contacts_every),
                ramp_end_step=None if jump is None else jump[0], cell_H0_m_engine=H0.tolist(), perm=list(PERM),
 
-               specimen_file=str(spec_path), specimen_sha256=specimen_io.read_meta(str(spec_path))["checksum"]["hexdigest"],
+               specimen_file=str(spec_path), specimen_sha256=specimen_format.read_meta(str(spec_path))["checksum"]["hexdigest"],
                e_specimen=specimen_void_ratio(spec), law=law,
                law_differences=[dict(term=t, thesis=a, lammps=b) for t, a, b in lammps.LAW_DIFFERENCES + DECK_DIFFERENCES],
                thermo_columns=list(THERMO), conventions="SI; stresses compression-positive; thermo in LAMMPS axes "
@@ -305,7 +305,7 @@ def engine_simulation(outdir, threads=1, perturb=0.0):
 def run(outdir, ranks=1, timeout_s=36000, out=None, figures=True, quiet=False) -> dict:
     """Runs the exported deck with lmp (mpirun for ranks > 1) and reads it back into the
     campaign's run folder (default DIR/<label>); returns the summary."""
-    from studies.peers import lammps_readback
+    from studies.interop import lammps_readback
     outdir = Path(outdir)
     if not (outdir / DECK).exists():
         raise FileNotFoundError(f"{outdir / DECK}: no exported deck here (run 'export' first)")
@@ -315,7 +315,7 @@ def run(outdir, ranks=1, timeout_s=36000, out=None, figures=True, quiet=False) -
 
 def main(argv=None):
     from studies.campaign1.config import run_config
-    ap = argparse.ArgumentParser(prog="python3 -m studies.peers.lammps_path", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python3 -m studies.interop.lammps_path", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
     ex = sub.add_parser("export", help="write the deck of one campaign-1 path")
     ex.add_argument("--path", required=True)
@@ -364,7 +364,7 @@ def main(argv=None):
         elif a.cmd == "engine":
             from studies.campaign1.run import run_path
             man = json.loads((Path(a.dir) / MANIFEST).read_text())
-            from studies.parameters import campaign
+            from studies.core.parameters import campaign
             if man["tile"] != 1 or not man.get("twisting", True) or man.get("mu") != campaign(1).mu:
                 raise ValueError("engine: the deck is tiled or has terms switched off; only a plain export runs here")
             cfg = dict(man["config"], max_cycles=man["max_cycles"])
@@ -372,11 +372,11 @@ def main(argv=None):
             s = run_path(cfg, out, resume="never", initial_history=a.with_history)
             print(f"[engine_ext] {out / cfg['label']}: {s['stop_reason']}, cycles {s['cycles_run']:.3f}")
         elif a.cmd == "read":
-            from studies.peers import lammps_readback
+            from studies.interop import lammps_readback
             s = lammps_readback.write_run(a.dir, lammps.log_result(Path(a.dir) / "log.lammps"), figures=not a.no_figures)
             print(f"[lammps] {s['label']}: {s['stop_reason']}, cycles {s['cycles_run']:.3f}")
         else:
-            from studies.peers import lammps_readback
+            from studies.interop import lammps_readback
             p = lammps_readback.compare_figure(a.lammps_run, a.engine_run, a.out)
             print(f"[lammps] wrote {p}")
     except (ValueError, FileNotFoundError, lammps.LammpsRunError) as exc:

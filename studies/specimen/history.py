@@ -21,7 +21,7 @@ import warnings
 import numpy as np
 
 from engine_ext import state_io
-from studies.specimen_io import FLAG_ROLLING_LIMIT, FLAG_SLIDING, ContactHistory
+from studies.specimen.format import FLAG_ROLLING_LIMIT, FLAG_SLIDING, ContactHistory
 
 ACTIVE, SLIDING, ROLLING_LIMIT = 1, 2, 4      # engine pair_flags bits
 

@@ -6,7 +6,7 @@
     run_yade_script(script, args, threads=1, timeout_s=600) -> subprocess.CompletedProcess
     yade_available() -> bool
 
-The YADE side is studies/yade_reference.py (runs inside `yade -n -jT -x`); the throughput
+The YADE side is studies/interop/yade_reference.py (runs inside `yade -n -jT -x`); the throughput
 command line is bench/yade_runner.py (docs/yade_reference.md). Stresses in every result are
 compression-positive.
 """
@@ -69,7 +69,7 @@ def _read_json(path, cp, cmd_desc):
 
 
 def _run_reference(mode, args, params, threads, timeout_s, yade, result):
-    """Runs studies/yade_reference.py --mode `mode` with `params` in a temp folder; returns
+    """Runs studies/interop/yade_reference.py --mode `mode` with `params` in a temp folder; returns
     the JSON it wrote (`result`: 'out' for the bench result, 'json' for the summary)."""
     with tempfile.TemporaryDirectory(prefix="yade_ref_") as td:
         js = os.path.join(td, "result.json")
@@ -84,10 +84,10 @@ def _run_reference(mode, args, params, threads, timeout_s, yade, result):
 
 def run_yade_cyclic_shear(packing_npz, threads, params, timeout_s=900, yade=None):
     """Constant-volume cyclic simple shear in YADE (CohFrictMat, thesis mapping) on the
-    packing npz; returns the JSON dict of studies/yade_reference.py --mode bench:
+    packing npz; returns the JSON dict of studies/interop/yade_reference.py --mode bench:
     n_particles, n_steps, threads, wall_s, particle_steps_per_s, stress_final_Pa
     (compression-positive), n_contacts, volume_rel_change, peak_rss_kB, yade_version, ...
-    params: see studies.yade_reference.DEFAULTS (young, poisson=r_k, density, mu, mu_r, dt or
+    params: see studies.interop.yade_reference.DEFAULTS (young, poisson=r_k, density, mu, mu_r, dt or
     dt_N, n_steps, warmup, gamma0, freq, ramp_cycles, damping, twist)."""
     return _run_reference("bench", ["--packing", os.path.abspath(packing_npz)], params, threads, timeout_s,
                           yade, "out")
@@ -95,14 +95,14 @@ def run_yade_cyclic_shear(packing_npz, threads, params, timeout_s=900, yade=None
 
 def run_yade_dump1(packing_npz, out_npz, params=None, threads=1, timeout_s=300, yade=None):
     """One YADE step from the packing's positions/velocities; per-contact arrays to out_npz
-    (see studies.yade_reference.dump_interactions). Returns the summary dict."""
+    (see studies.interop.yade_reference.dump_interactions). Returns the summary dict."""
     return _run_reference("dump1", ["--packing", os.path.abspath(packing_npz), "--out", os.path.abspath(out_npz)],
                           params, threads, timeout_s, yade, "json")
 
 
 def make_test_packing(out_npz, n=2000, threads=1, timeout_s=300, yade=None, **params):
     """Dense periodic monodisperse packing made in YADE (d = 1.8 mm, E = 1e9 Pa, isotropic
-    servo to 100 kPa by default; see studies.yade_reference.MAKEPACK_DEFAULTS), written as the
+    servo to 100 kPa by default; see studies.interop.yade_reference.MAKEPACK_DEFAULTS), written as the
     packing npz (positions_m, radii_m, cell_H_m, velocities_m_per_s, spins_rad_per_s, plus
     stress_Pa/p_Pa compression-positive). Returns the summary dict (wall_s, p_Pa, ...)."""
     return _run_reference("makepack", ["--out", os.path.abspath(out_npz)], dict(params, n=int(n)), threads,

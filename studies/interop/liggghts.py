@@ -1,10 +1,10 @@
 """LIGGGHTS (3.8, Debian) as a peer engine: the thesis law mapped onto `pair_style gran`
 with `model hooke/stiffness tangential history rolling_friction epsd2`, for the bench.
 
-    text = deck(law, data_file, dt_s, steps, ...)   # law: studies.peers.lammps.lammps_law
+    text = deck(law, data_file, dt_s, steps, ...)   # law: studies.interop.lammps.lammps_law
     result = lammps.run_deck(workdir, text, exe=LIGGGHTS)
 
-The data file is LAMMPS's (studies.peers.lammps.write_data): atom_style granular reads the
+The data file is LAMMPS's (studies.interop.lammps.write_data): atom_style granular reads the
 same columns. LAW_DIFFERENCES records, term by term, where this law differs from the thesis's.
 """
 from __future__ import annotations
@@ -41,13 +41,13 @@ def liggghts_available() -> bool:
 
 def deck(law: dict, data_file: str, dt_s: float, steps: int, warmup: int = 0, gamma_xy: float = 0.0,
          frequency_hz: float = 5.0, skin_fraction: float = 0.05, lx_m: float | None = None) -> str:
-    """The LIGGGHTS input script for the same specimen and law constants as studies.peers.lammps.deck,
+    """The LIGGGHTS input script for the same specimen and law constants as studies.interop.lammps.deck,
     in an orthogonal box (write_data(..., triclinic=False)); stress printed by thermo as the
     pressure tensor of the virial."""
     L = law
     skin = skin_fraction * L["diameter_m"]
     out = [
-        "# engine_ext bench peer: the thesis law mapped onto LIGGGHTS pair_style gran (studies/peers/liggghts.py)",
+        "# engine_ext bench peer: the thesis law mapped onto LIGGGHTS pair_style gran (studies/interop/liggghts.py)",
         "units si", "atom_style granular", "atom_modify map array", "boundary p p p",
         "newton off", "communicate single vel yes",
         f"read_data {data_file}",

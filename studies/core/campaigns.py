@@ -1,5 +1,5 @@
 """The campaign registry: each campaign registered once, as data, so that yade-batch rows, the
-Slurm submitter (studies.slurm) and the request estimator find a campaign by its entry script
+Slurm submitter (studies.cluster.slurm) and the request estimator find a campaign by its entry script
 with no map of their own.
 
 An entry names the campaign, its entry scripts (with the path family each one runs, for
@@ -31,7 +31,7 @@ class Campaign:
 CAMPAIGNS: Tuple[Campaign, ...] = (
     Campaign("campaign1", {"rayleigh.py": "rayleigh", "sh.py": "sh", "love.py": "love"}, "studies.campaign1.cli",
              "/usr/bin/python3 studies/rayleigh.py --report --out {out}", "results/campaign1/quick",
-             estimator="studies.slurm_estimate", description="SH, Love and Rayleigh wave strain paths (thesis ch. 4)"),
+             estimator="studies.cluster.slurm_estimate", description="SH, Love and Rayleigh wave strain paths (thesis ch. 4)"),
     Campaign("campaign2", {"large_strain.py": None}, "studies.campaign2.cli",
              "yade -n -x studies/large_strain.py --report", "results/campaign2/quick",
              description="undrained simple shear to 100 % strain (thesis ch. 5)"),

@@ -1,5 +1,5 @@
-"""The exported LAMMPS run's layout, shared by the deck writer (studies.peers.lammps_path) and
-its reader (studies.peers.lammps_readback): the file names, the axis map and the path's
+"""The exported LAMMPS run's layout, shared by the deck writer (studies.interop.lammps_path) and
+its reader (studies.interop.lammps_readback): the file names, the axis map and the path's
 velocity gradient."""
 from __future__ import annotations
 
