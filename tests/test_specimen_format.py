@@ -114,6 +114,17 @@ def test_summary_void_ratio_periodic_and_walls():
     assert sm["mean_stress_Pa_compression_positive"] == pytest.approx(1e5)
 
 
+def test_inspect_command(tmp_path, capsys):
+    """`python3 -m studies.specimen inspect FILE` prints the summary, material and provenance."""
+    from studies.specimen.cli import main
+    p = tmp_path / "spec.npz"
+    make_spec().save(str(p))
+    assert main(["inspect", str(p)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"summary", "material", "provenance"} and out["provenance"]["procedure"] == "unit-test"
+    assert main(["inspect", str(tmp_path / "missing.npz")]) == 4
+
+
 # ----------------------------------------------------------------------------- corruption
 
 def _saved(tmp_path):
