@@ -4,6 +4,7 @@ trials themselves are real walled specimens (minutes each) and run in the study,
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from studies.campaign3 import state_search as Q
@@ -50,3 +51,30 @@ def test_cli_refusal_is_one_line_exit_2():
     r = subprocess.run([sys.executable, "-m", "studies.campaign3.state_search", "--trial", "--prep-mu", "2"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "prep_mu" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_fluid_strain_after_reversals_measures_a_known_signal():
+    """Triangle-wave gamma of amplitude 0.5 (100 outputs a half cycle); p' held at 0 for the
+    first 0.2 of strain after each reversal and 50 kPa after: the measure is 0.2 (within one
+    output, 0.01), and a specimen that never goes below 1 kPa gives 0."""
+    from studies.campaign3 import state_report as SR
+    t = np.arange(0, 401)
+    g = np.interp(t, [0, 100, 300, 400], [0.0, 0.5, -0.5, 0.0])
+    since = np.zeros_like(g)
+    for k in range(1, len(g)):
+        turn = k in (100, 300)
+        since[k] = 0.0 if turn else since[k - 1] + abs(g[k] - g[k - 1])
+    p = np.where((since < 0.2) & (t >= 100), 0.0, 50.0)
+    assert abs(SR.fluid_strain_after_reversals(g, p) - 0.2) <= 0.01
+    assert SR.fluid_strain_after_reversals(g, np.full_like(g, 50.0)) == 0.0
+
+
+def test_rate_extrapolation_recovers_a_power_law():
+    """Delta e = 0.01 (rate / 5e-2)^0.4 at three rates: the fit returns the exponent and the
+    value at 5e-4 to round-off, with a standard error of about zero; two rates give no error."""
+    from studies.campaign3 import state_report as SR
+    rates = [5e-3, 5e-2, 5e-1]
+    v, se, b = SR.extrapolate(rates, [0.01 * (r / 5e-2) ** 0.4 for r in rates])
+    assert b == pytest.approx(0.4, rel=1e-9) and v == pytest.approx(0.01 * 0.01 ** 0.4, rel=1e-9)
+    assert se < 1e-9
+    assert SR.extrapolate(rates[:2], [1.0, 2.0])[1] is None
