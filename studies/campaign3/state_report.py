@@ -112,11 +112,12 @@ def campaign3_run(label, root=C3_RUNS):
         ex = dict(value=v, standard_error=se, exponent=b, rates_per_s=[r for r, _ in rate],
                   to_rate_per_s=C3.THESIS_RATE_PER_S)
     th = C3.THESIS["poly" if label.startswith("poly") else "mono"]
+    liq = next((b for b in s.get("branches") or [] if b.get("k") == "liq"), None)
     return dict(liquefaction_cycle=s.get("cycle_of_liquefaction"), cycles_run=s.get("cycles_run"),
+                cycles_to_liquefaction=cyc.get("cycles_to_liquefaction"),
                 sigma_v_end_of_cycle_kPa=s.get("sv_end_of_cycle_kPa") or [],
-                Zm_at_liquefaction=cyc.get("Zm_final", cyc.get("Z_final")),
-                delta_e_liquefied_extrapolated=ex, liquefied_branch_at_quick_rate=next(
-                    (b for b in s.get("branches") or [] if b.get("k") == "liq"), None),
+                Zm_at_liquefaction=None if liq is None else liq.get("Zm_start"),     # the liquefied branch's start
+                delta_e_liquefied_extrapolated=ex, liquefied_branch_at_quick_rate=liq,
                 thesis=dict(liquefaction_cycle=th["cycle_of_liquefaction"], liquefied_split=th["liquefied_split"],
                             table_6_1=th["table"]))
 
