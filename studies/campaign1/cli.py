@@ -5,6 +5,7 @@ status 2 and a one-line message naming the parameter and the allowed range."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import os
 import subprocess
@@ -20,7 +21,83 @@ from studies.campaign1.config import CAMPAIGN as C
 from studies.campaign1.outputs import update_rnde
 from studies.campaign1.paths import GAMMA_SH, LIQUEFACTION_P_PA, PATH_KEYS, RAMP_CYCLES, canonical_path
 from studies.campaign1.run import run_path
-from studies.core.yade_host import entry, in_batch, in_yade, read_table_row, wait_if_batch
+from studies.core import params
+from studies.core.params import FRESH, RESUME, RUN_PARAMS, Param
+from studies.core.yade_host import entry, in_batch, in_yade, wait_if_batch
+
+
+# The one description of campaign 1's options (studies.core.params): the parser, the yade-batch
+# columns with their defaults and a row's options derive from it; run_config checks the values.
+PARAMS = (
+    Param("mode", default="quick", switch=True, choices=("quick", "reference"), always=True, config="mode",
+          choice_help=("small specimen, scaled frequency (default)",
+                       "thesis specimen size (16,672 / 17,053 particles), 5 Hz, output every 0.002 s")),
+    Param("paths", nargs="+", metavar="NAME", help="any of " + ", ".join(PATH_KEYS), column="path"),
+    Param("rsn", float, nargs="+", metavar="RSN", table=False, help="Rayleigh paths by RSN (default for "
+          "rayleigh.py: 0 0.25 1 4, and SHV at the same e, the reference of RNDE)"),
+    Param("ar", float, nargs="+", metavar="AR", table=False, help="Love paths by AR (default 0.25 1 4)"),
+    Param("e", float, default=[0.79], nargs="+", metavar="E", always=True,
+          help="void ratios (default 0.79; as the thesis gives them, see --e-basis): each selects the "
+               "campaign-1 specimen at its e (within 0.005; results/specimens/quick/c1_e<e>_n<N>_s<seed>.npz "
+               "or thesis/c1_e<e>_n<N>.npz, made on first use by studies.specimen); with --specimen or "
+               "--boundary box only labels (a warning if the file's e differs by > 0.005)"),
+    Param("frequency", float, config="frequency_hz", help="Hz (default: 5 in reference mode; in quick "
+          "mode the largest multiple of 10 Hz with I < 1e-3 at 100 kPa for every path)"),
+    Param("cycles", float, config="cycles", help="max number of cycles (default 50 quick, 200 reference)"),
+    Param("out", help="output root; each path writes OUT/<path>_e<e>/ (default results/campaign1/<mode>)"),
+    Param("seed", int, SPECIMEN_SEED, always=True, config="seed", help=f"specimen seed (default {SPECIMEN_SEED})"),
+    Param("report", bool, table=False, help="only (re)write the campaign's report of the runs under OUT "
+          "(campaign1_report.md/.json, figures, report.html; studies.campaign1.report) and print its findings"),
+    Param("threads", int, 1, always=True, config="threads", help="engine OpenMP threads (default 1)"),
+    Param("n", int, config="n", help="particles of the target-e specimen (default 2000 quick; reference: 16672 "
+          "at e = 0.79, 17053 at e = 0.75)"),
+    Param("specimen", config="specimen", help="run this dem-specimen file (any e) instead of the target-e "
+          "specimen; its exact engine state is used when its sidecar is there"),
+    Param("boundary", choices=BOUNDARIES, config="boundary",
+          help="periodic: the periodic cell (the quick default); thesis_way: the thesis's box of six "
+               "frictionless walls that deform with the path, on the thesis-way specimen of the mode's size "
+               "(studies.campaign1.thesis_search; the reference default, results/campaign1_box/README.md); "
+               "box: that box on this project's isotropically compacted box specimen; both box "
+               "boundaries add the wall, cube and delivered-strain columns (OUT/<path>_e<e>_<boundary>/)"),
+    Param("e_basis", default="thesis_box", choices=E_BASES, config="e_basis",
+          help="what --e means for a periodic specimen: thesis_box (default) = the thesis's e, a whole-box "
+               "value of its 25 d box of six walls, loose wall layers included; the specimen is made at "
+               "that box's interior e (0.720 for e = 0.79, 0.683 for 0.75: the wall layer measured on this "
+               "project's box specimen, results/campaign1_fidelity/README.md); outputs OUT/<path>_e<e>_"
+               "thesisbox/. specimen = the periodic specimen's own e (OUT/<path>_e<e>/)"),
+    # the column's default is the parser's, so a row gives --preparation unless it is ''
+    Param("preparation", default="k0_search", choices=PREPARATIONS, table_default="k0_search",
+          config="preparation",
+          help="the periodic specimen's preparation: k0_search (default: K0 compaction at I = 1e-3 with "
+               "local damping 0.2, compaction friction searched for e) or slow (the same search with "
+               "every stage at I = 1e-4 and no local damping; OUT/<path>_e<e>_slow/)"),
+    Param("cache", config="cache_dir", help="specimen folder (default results/specimens): specimens in "
+          "DIR/quick, DIR/reference; another folder also keeps the search trials (DIR/trials, DIR/states)"),
+    Param("outputs_per_cycle", float, table=False, config="outputs_per_cycle", help="quick mode (default 48)"),
+    Param("output_interval", float, config="output_interval_s", help="seconds (reference default 0.002)"),
+    Param("ramp_cycles", float, RAMP_CYCLES, always=True, config="ramp_cycles", help="amplitude ramp (default 10)"),
+    Param("gamma_sh", float, GAMMA_SH, table=False, config="gamma_sh", help="SH shear amplitude setting the "
+          "equal-eps*_eqv amplitudes (default 0.01)"),
+    Param("liquefaction_kPa", float, LIQUEFACTION_P_PA / 1e3, table=False,
+          help="stop when p' falls below this (default 1e-3 kPa)"),
+    Param("max_time", float, table=False, config="max_time_s", help="max simulated time (s)"),
+    Param("max_wall", float, config="max_wall_s", help="wall-clock limit (s) per path; stops with a "
+          "checkpoint, a rerun resumes"),
+    Param("checkpoint_every", float, table=False, config="checkpoint_every",
+          help="cycles between checkpoints (default 2)"),
+    dataclasses.replace(RESUME, help="require a checkpoint and resume from it (a checkpoint in OUT is used "
+                        "automatically anyway)"),
+    FRESH,
+    Param("energy", bool, config="energy", help="keep the engine's energy bookkeeping (contact dissipation in "
+          "summary.json energy_J; always on for a specimen of six walls); the motion is the same, the pair "
+          "loop slower"),
+    Param("jobs", int, 0, table=False, help="paths run at once, one process each (default 0: one per core, up "
+          "to the number of paths; 1 in a yade-batch row). The runs are the same bit for bit"),
+    Param("only", help=argparse.SUPPRESS, table=False),   # one path of a --jobs run (its child)
+    *RUN_PARAMS[2:],                                      # --no-figures, --quiet
+)
+_FAMILY_ONLY = {"rsn": "rayleigh", "ar": "love"}          # options of one entry script (and of none)
+TABLE_DEFAULTS = params.table_defaults(PARAMS)            # the columns a yade-batch table may give
 
 
 def build_parser(family=None):
@@ -28,81 +105,12 @@ def build_parser(family=None):
                                                                                                    "campaign1")
     ap = argparse.ArgumentParser(prog=prog, description="Campaign 1: liquefaction under SH-, Love- and "
                                  "Rayleigh-wave strain paths (thesis ch. 4). Quick mode by default.")
-    m = ap.add_mutually_exclusive_group()
-    m.add_argument("--quick", dest="mode", action="store_const", const="quick", help="small specimen, scaled "
-                   "frequency (default)")
-    m.add_argument("--reference", dest="mode", action="store_const", const="reference",
-                   help="thesis specimen size (16,672 / 17,053 particles), 5 Hz, output every 0.002 s")
-    ap.set_defaults(mode="quick")
-    ap.add_argument("--paths", nargs="+", metavar="NAME", help="any of " + ", ".join(PATH_KEYS))
-    if family in (None, "rayleigh"):
-        ap.add_argument("--rsn", nargs="+", type=float, metavar="RSN", help="Rayleigh paths by RSN "
-                        "(default for rayleigh.py: 0 0.25 1 4, and SHV at the same e, the reference of RNDE)")
-    if family in (None, "love"):
-        ap.add_argument("--ar", nargs="+", type=float, metavar="AR", help="Love paths by AR (default 0.25 1 4)")
-    ap.add_argument("--e", nargs="+", type=float, default=[0.79], metavar="E",
-                    help="void ratios (default 0.79; as the thesis gives them, see --e-basis): each selects the "
-                         "campaign-1 specimen at its e (within 0.005; results/specimens/quick/c1_e<e>_n<N>_s<seed>.npz "
-                         "or thesis/c1_e<e>_n<N>.npz, made on first use by studies.specimen); with --specimen or "
-                         "--boundary box only labels (a warning if the file's e differs by > 0.005)")
-    ap.add_argument("--frequency", type=float, default=None, help="Hz (default: 5 in reference mode; in quick "
-                    "mode the largest multiple of 10 Hz with I < 1e-3 at 100 kPa for every path)")
-    ap.add_argument("--cycles", type=float, default=None, help="max number of cycles (default 50 quick, 200 "
-                    "reference)")
-    ap.add_argument("--out", default=None, help="output root; each path writes OUT/<path>_e<e>/ "
-                    "(default results/campaign1/<mode>)")
-    ap.add_argument("--seed", type=int, default=SPECIMEN_SEED, help=f"specimen seed (default {SPECIMEN_SEED})")
-    ap.add_argument("--report", action="store_true", help="only (re)write the campaign's report of the runs under "
-                    "OUT (campaign1_report.md/.json, figures, report.html; studies.campaign1.report) and print its "
-                    "findings")
-    ap.add_argument("--threads", type=int, default=1, help="engine OpenMP threads (default 1)")
-    ap.add_argument("--n", type=int, default=None, help="particles of the target-e specimen (default 2000 quick; "
-                    "reference: 16672 at e = 0.79, 17053 at e = 0.75)")
-    ap.add_argument("--specimen", default=None, help="run this dem-specimen file (any e) instead of the target-e "
-                    "specimen; its exact engine state is used when its sidecar is there")
-    ap.add_argument("--boundary", choices=BOUNDARIES, default=None,
-                    help="periodic: the periodic cell (the quick default); thesis_way: the thesis's box of six "
-                         "frictionless walls that deform with the path, on the thesis-way specimen of the mode's size "
-                         "(studies.campaign1.thesis_search; the reference default, results/campaign1_box/README.md); "
-                         "box: that box on this project's isotropically compacted box specimen; both box "
-                         "boundaries add the wall, cube and delivered-strain columns (OUT/<path>_e<e>_<boundary>/)")
-    ap.add_argument("--e-basis", choices=E_BASES, default="thesis_box",
-                    help="what --e means for a periodic specimen: thesis_box (default) = the thesis's e, a whole-box "
-                         "value of its 25 d box of six walls, loose wall layers included; the specimen is made at "
-                         "that box's interior e (0.720 for e = 0.79, 0.683 for 0.75: the wall layer measured on this "
-                         "project's box specimen, results/campaign1_fidelity/README.md); outputs OUT/<path>_e<e>_"
-                         "thesisbox/. specimen = the periodic specimen's own e (OUT/<path>_e<e>/)")
-    ap.add_argument("--preparation", choices=PREPARATIONS, default="k0_search",
-                    help="the periodic specimen's preparation: k0_search (default: K0 compaction at I = 1e-3 with "
-                         "local damping 0.2, compaction friction searched for e) or slow (the same search with "
-                         "every stage at I = 1e-4 and no local damping; OUT/<path>_e<e>_slow/)")
-    ap.add_argument("--cache", default=None, help="specimen folder (default results/specimens): specimens in "
-                    "DIR/quick, DIR/reference; another folder also keeps the search trials (DIR/trials, "
-                    "DIR/states)")
-    ap.add_argument("--outputs-per-cycle", type=float, default=None, help="quick mode (default 48)")
-    ap.add_argument("--output-interval", type=float, default=None, help="seconds (reference default 0.002)")
-    ap.add_argument("--ramp-cycles", type=float, default=RAMP_CYCLES, help="amplitude ramp (default 10)")
-    ap.add_argument("--gamma-sh", type=float, default=GAMMA_SH, help="SH shear amplitude setting the equal-"
-                    "eps*_eqv amplitudes (default 0.01)")
-    ap.add_argument("--liquefaction-kPa", type=float, default=LIQUEFACTION_P_PA / 1e3,
-                    help="stop when p' falls below this (default 1e-3 kPa)")
-    ap.add_argument("--max-time", type=float, default=None, help="max simulated time (s)")
-    ap.add_argument("--max-wall", type=float, default=None, help="wall-clock limit (s) per path; stops with a "
-                    "checkpoint, a rerun resumes")
-    ap.add_argument("--checkpoint-every", type=float, default=None, help="cycles between checkpoints (default 2)")
-    r = ap.add_mutually_exclusive_group()
-    r.add_argument("--resume", action="store_true", help="require a checkpoint and resume from it (a "
-                   "checkpoint in OUT is used automatically anyway)")
-    r.add_argument("--fresh", action="store_true", help="ignore and replace an existing checkpoint")
-    ap.add_argument("--energy", action="store_true", help="keep the engine's energy bookkeeping (contact dissipation "
-                    "in summary.json energy_J; always on for a specimen of six walls); the motion is the same, the "
-                    "pair loop slower")
-    ap.add_argument("--jobs", type=int, default=0, help="paths run at once, one process each (default 0: one "
-                    "per core, up to the number of paths; 1 in a yade-batch row). The runs are the same bit for bit")
-    ap.add_argument("--only", default=None, help=argparse.SUPPRESS)   # one path of a --jobs run (its child)
-    ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--quiet", action="store_true")
-    return ap
+    return params.add_to_parser(ap, [p for p in PARAMS if family is None or _FAMILY_ONLY.get(p.name, family) == family])
+
+
+def table_argv(table):
+    """A table row (attributes named as TABLE_DEFAULTS) as the script's options."""
+    return params.row_argv(table, PARAMS)
 
 
 def resolve_paths(args, family=None):
@@ -131,49 +139,12 @@ def configs_from_args(args, family=None):
     cfgs = []
     for e in args.e:
         for k in keys:
-            cfgs.append(run_config(
-                k, e, args.mode, frequency_hz=args.frequency, cycles=args.cycles, n=args.n, seed=args.seed,
-                threads=args.threads, gamma_sh=args.gamma_sh, ramp_cycles=args.ramp_cycles,
-                liquefaction_p_Pa=args.liquefaction_kPa * 1e3, outputs_per_cycle=args.outputs_per_cycle,
-                output_interval_s=args.output_interval, checkpoint_every=args.checkpoint_every,
-                max_time_s=args.max_time, max_wall_s=args.max_wall, cache_dir=args.cache, specimen=args.specimen,
-                boundary=args.boundary, preparation=args.preparation, e_basis=args.e_basis, energy=args.energy))
+            cfgs.append(run_config(k, e, **params.config_kwargs(args, PARAMS),
+                                   liquefaction_p_Pa=args.liquefaction_kPa * 1e3))
     return cfgs
 
 
 configs_of = configs_from_args    # the name every study CLI gives it (studies.cluster.slurm checks table rows so)
-
-
-# the columns a yade-batch table may give, with their defaults (0 or '' keeps the mode's default)
-TABLE_DEFAULTS = dict(path="", e=0.79, mode="quick", cycles=0.0, frequency=0.0, out="", seed=SPECIMEN_SEED, threads=1,
-                      n=0, ramp_cycles=RAMP_CYCLES, max_wall=0.0, cache="", specimen="", boundary="",
-                      preparation="k0_search", e_basis="", energy=0, output_interval=0.0)
-
-
-def _yade_table_argv():
-    """Parameters of a yade-batch job (yade.params.table) as CLI options; None outside a batch
-    (the script's own command line is used)."""
-    table = read_table_row(TABLE_DEFAULTS)
-    return None if table is None else table_argv(table)
-
-
-def table_argv(table):
-    """A table row (attributes named as TABLE_DEFAULTS) as the script's options."""
-    argv = ["--" + table.mode, "--e", repr(float(table.e)), "--seed", str(int(table.seed)),
-            "--threads", str(int(table.threads)), "--ramp-cycles", repr(float(table.ramp_cycles))]
-    # optional columns: 0 or '' keeps the mode's default
-    for column, option, kind in (("path", "--paths", str), ("cycles", "--cycles", float),
-                                 ("frequency", "--frequency", float), ("out", "--out", str), ("n", "--n", int),
-                                 ("max_wall", "--max-wall", float), ("cache", "--cache", str),
-                                 ("specimen", "--specimen", str), ("boundary", "--boundary", str),
-                                 ("preparation", "--preparation", str), ("e_basis", "--e-basis", str),
-                                 ("output_interval", "--output-interval", float)):
-        value = getattr(table, column)
-        if value:
-            argv += [option, repr(float(value)) if kind is float else str(kind(value))]
-    if int(getattr(table, "energy", 0) or 0):
-        argv.append("--energy")
-    return argv
 
 
 def _yade_bridge():
@@ -226,7 +197,7 @@ def main(argv=None, family=None):
     if argv is None:
         argv = sys.argv[1:]
         if yade_mode:
-            t = _yade_table_argv()
+            t = params.batch_row_argv(PARAMS)
             if t is not None:
                 argv = t
     args = build_parser(family).parse_args(argv)

@@ -80,8 +80,9 @@ def read_table(path) -> list:
     return rows
 
 
-# The command line of each entry script: TABLE_DEFAULTS (the columns a row may give), table_argv
-# (a row as options), build_parser, configs_of (the validated configurations the options run).
+# The command line of each entry script, all derived from its PARAMS (studies.core.params):
+# TABLE_DEFAULTS (the columns a row may give), table_argv (a row as options), build_parser,
+# configs_of (the validated configurations the options run).
 
 
 def check_row(script_name, row):

@@ -3,10 +3,12 @@ Slurm submitter (studies.cluster.slurm) and the request estimator find a campaig
 with no map of their own.
 
 An entry names the campaign, its entry scripts (with the path family each one runs, for
-campaign 1's three), the module that holds its command line (TABLE_DEFAULTS, table_argv, the
-parser and the configuration that validate a row), the command that writes its report after a
-table, its default output folder and, where there is one, the module that estimates a row's
-wall time. Modules are named, not imported, so the registry depends on nothing.
+campaign 1's three), the module that holds its command line, the command that writes its
+report after a table, its default output folder and, where there is one, the module that
+estimates a row's wall time. The command-line module holds PARAMS, the one description of the
+campaign's parameters (studies.core.params), and what derives from it: TABLE_DEFAULTS,
+table_argv, build_parser, and configs_of (the validated configurations a row would run).
+Modules are named, not imported, so the registry depends on nothing until asked.
 
 Adding a campaign: its package under studies/, an entry script at the top of studies/, and one
 Campaign(...) in CAMPAIGNS below (docs/study_layer.md).
@@ -21,11 +23,16 @@ from typing import Dict, Optional, Tuple
 class Campaign:
     name: str
     scripts: Dict[str, Optional[str]]        # entry script -> the path family it runs (or None)
-    cli: str                                 # module with TABLE_DEFAULTS, table_argv and the parser
+    cli: str                                 # module with PARAMS and what derives from it
     report: str                              # the report command after a table; {out}: the output folder
     default_out: str = ""                    # output folder of a row without `out`
     estimator: Optional[str] = None          # module with row_request(cfg, threads, out, max_wall)
     description: str = ""
+
+    def params(self) -> tuple:
+        """The campaign's parameters, described once (its cli module's PARAMS)."""
+        import importlib
+        return importlib.import_module(self.cli).PARAMS
 
 
 CAMPAIGNS: Tuple[Campaign, ...] = (

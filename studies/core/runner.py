@@ -362,15 +362,7 @@ def run(sim, study: Study, outdir, schedule: Schedule, resume: str = "auto", qui
 
 
 
-def add_run_options(ap) -> None:
-    """The options every study's command line shares: --resume / --fresh, --no-figures, --quiet."""
-    r = ap.add_mutually_exclusive_group()
-    r.add_argument("--resume", action="store_true", help="require a checkpoint and resume from it")
-    r.add_argument("--fresh", action="store_true", help="ignore and replace an existing checkpoint")
-    ap.add_argument("--no-figures", action="store_true")
-    ap.add_argument("--quiet", action="store_true")
-
-
 def resume_mode(args) -> str:
-    """The run()'s resume argument from the shared options."""
+    """The run()'s resume argument from the shared options (--resume / --fresh,
+    studies.core.params.RUN_PARAMS)."""
     return "always" if args.resume else ("never" if args.fresh else "auto")
