@@ -124,7 +124,7 @@ def test_campaign3_page_from_its_committed_summary(tmp_path):
     import shutil as sh
     from studies import REPO_ROOT
     from studies.campaign3 import report
-    src = REPO_ROOT / "results" / "campaign3" / "quick" / "mono_prepmu0.2"
+    src = REPO_ROOT / "results" / "campaign3" / "quick_pourE1e8" / "mono_prepmu0.2"
     for f in list(src.glob("*.png")) + [src / "summary.json"]:
         sh.copy(f, tmp_path / f.name)
     page = report.write_page(tmp_path, json.loads((tmp_path / "summary.json").read_text()))
