@@ -100,9 +100,14 @@ def extrapolate(rates, values, to_rate=C3.THESIS_RATE_PER_S):
 def campaign3_run(label, root=C3_RUNS):
     """campaign3[label]'s record from results/campaign3/quick/<label>/, or None if not run."""
     d = Path(root) / label
-    if not (d / "summary.json").is_file():
+    if (d / "summary.json").is_file():
+        s = json.loads((d / "summary.json").read_text())
+    elif (d / "cycles.json").is_file():     # the campaign summary waits for every branch: read what ran
+        s = json.loads((d / "cycles.json").read_text())
+        s["branches"] = [json.loads(p.read_text()) for p in sorted(d.glob("branch_*/summary.json"))]
+        s["rate_study"] = [b for b in s["branches"] if b.get("k") == "liq"]
+    else:
         return None
-    s = json.loads((d / "summary.json").read_text())
     cyc = json.loads((d / "cyclic" / "summary.json").read_text()) if (d / "cyclic" / "summary.json").is_file() else {}
     rate = [(b["rate_per_s"], b["delta_e_liquefied"]) for b in s.get("rate_study") or []
             if b["k"] == "liq" and b.get("delta_e_liquefied")]
@@ -112,9 +117,10 @@ def campaign3_run(label, root=C3_RUNS):
         ex = dict(value=v, standard_error=se, exponent=b, rates_per_s=[r for r, _ in rate],
                   to_rate_per_s=C3.THESIS_RATE_PER_S)
     th = C3.THESIS["poly" if label.startswith("poly") else "mono"]
-    liq = next((b for b in s.get("branches") or [] if b.get("k") == "liq"), None)
+    liq = next((b for b in s.get("branches") or [] if b.get("k") == "liq" and C3.is_main_rate(
+        dict(mode="quick"), b.get("rate_per_s", C3.MODE["quick"]["rate_per_s"]))), None)
     return dict(liquefaction_cycle=s.get("cycle_of_liquefaction"), cycles_run=s.get("cycles_run"),
-                cycles_to_liquefaction=cyc.get("cycles_to_liquefaction"),
+                cycles_to_p_below_1kPa=cyc.get("cycles_to_liquefaction"),    # campaign 2's criterion, of the cube
                 sigma_v_end_of_cycle_kPa=s.get("sv_end_of_cycle_kPa") or [],
                 Zm_at_liquefaction=None if liq is None else liq.get("Zm_start"),     # the liquefied branch's start
                 delta_e_liquefied_extrapolated=ex, liquefied_branch_at_quick_rate=liq,
