@@ -152,6 +152,20 @@ def test_search_refuses_an_unreachable_target_with_the_bracket():
     assert 0.0 < m < 0.1
 
 
+def test_search_names_its_resolution_when_p_is_not_monotonic(monkeypatch):
+    """p'(mu_r,c) that jumps from 80 to 120 kPa at 0.0065 (as the reference trials scatter): the
+    bracket narrows until its next point is within MIN_STEP of a trial, and the refusal says so in
+    one line, naming --min-step and --max-trials, not 'not reachable'."""
+    from studies.campaign1 import thesis_search as TS
+    p = lambda m: 42.7 if m == 0 else (80.0 if m < 0.0065 else 120.0)          # noqa: E731
+    monkeypatch.setattr(TS, "_trials", lambda rcs, *a: [dict(recipe=dict(mu_rolling_compaction=rc.mu_rolling_compaction),
+                                                            p_cube_kPa=p(rc.mu_rolling_compaction)) for rc in rcs])
+    with pytest.raises(TS.T.PreparationError) as exc:
+        TS.search("quick", 0.79, workers=1)
+    msg = str(exc.value)
+    assert "min_step" in msg and "--max-trials" in msg and "not reachable" not in msg and "\n" not in msg
+
+
 def test_reference_mode_defaults_to_the_thesis_way_box(tmp_path):
     """The reference setting runs the thesis's own box and specimen by default; quick mode and a
     --specimen FILE keep theirs; without the specimen made, the run is refused with one line that

@@ -37,6 +37,7 @@ from studies.specimen.cache import DEFAULT_SPECIMENS
 TARGET_KPA = 100.0
 TOLERANCE = 0.05              # |p' - 100 kPa| / 100 kPa
 MAX_TRIALS = 8
+MIN_STEP = 5e-4               # mu_r,c closer than this to a trial is not tried (p' is not smooth below it)
 START = (0.0,)                # the bracket's dense end; the bed jams looser as mu_r,c rises (FIRST_STEP, then doubling)
 BRACKET = (0.0, 1.0)
 FIRST_STEP = 0.01             # up from 0: p' rises steeply with mu_r,c there (quick: 0 -> 92, 0.0047 -> 152, 0.1 -> 524 kPa)
@@ -136,7 +137,7 @@ def _next_points(done, workers):
 
 
 def search(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cache_dir=None, quiet=False, n=None,
-           max_trials=MAX_TRIALS):
+           max_trials=MAX_TRIALS, min_step=MIN_STEP):
     """Trials until one is within TOLERANCE; returns (chosen record, all records)."""
     mk = lambda m: T.recipe(size, e_label, round(float(m), 4), wall_speed_factor, seed, n)   # noqa: E731
     done = _trials([mk(m) for m in START], cache_dir, workers, quiet)
@@ -144,10 +145,16 @@ def search(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cache_dir=N
         best = min(done, key=lambda d: abs(d["p_cube_kPa"] - TARGET_KPA))
         if abs(best["p_cube_kPa"] - TARGET_KPA) <= TOLERANCE * TARGET_KPA or len(done) >= max_trials:
             break
-        pts = [m for m in _next_points(done, workers)
-               if all(abs(m - d["recipe"]["mu_rolling_compaction"]) > 5e-4 for d in done)]
+        cand = _next_points(done, workers)
+        pts = [m for m in cand if all(abs(m - d["recipe"]["mu_rolling_compaction"]) > min_step for d in done)]
         if not pts:
             reached = sorted((d["recipe"]["mu_rolling_compaction"], round(d["p_cube_kPa"], 2)) for d in done)
+            if cand:    # the bracket holds 100 kPa, but narrower than the resolution allows
+                raise T.PreparationError(
+                    f"mu_rolling_compaction: the next trial, {cand[0]:.5f}, is within min_step = {min_step:g} of one "
+                    f"already run, and no trial is within {100 * TOLERANCE:g} % of {TARGET_KPA:g} kPa; trials (mu_r, "
+                    f"p' kPa): {reached} (p' is not monotonic at this resolution: --min-step smaller tries it, "
+                    f"--max-trials {len(done)} takes the nearest)")
             raise T.PreparationError(f"mu_rolling_compaction: p' = {TARGET_KPA:g} kPa is not reachable within "
                                      f"[{BRACKET[0]:g}, {BRACKET[1]:g}]; trials (mu_r, p' kPa): {reached}")
         done += _trials([mk(m) for m in pts], cache_dir, workers, quiet)
@@ -200,11 +207,11 @@ def search_count(size, mu_rolling_compaction, e_label=0.79, seed=0, wall_speed_f
 
 
 def make_specimen(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cache_dir=None, quiet=False, n=None,
-                  count_search_mu=None, max_trials=MAX_TRIALS):
+                  count_search_mu=None, max_trials=MAX_TRIALS, min_step=MIN_STEP):
     """The specimen file of the chosen trial (made once); returns its path. count_search_mu: hold
     mu_r,c at this value and search the count instead (search_count)."""
     if count_search_mu is None:
-        best, done = search(size, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n, max_trials)
+        best, done = search(size, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n, max_trials, min_step)
     else:
         best, done = search_count(size, count_search_mu, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n)
     rc = T.Recipe(**best["recipe"])
@@ -251,6 +258,8 @@ def main(argv=None):
     ap.add_argument("--quiet", action="store_true")
     ap.add_argument("--max-trials", type=int, default=MAX_TRIALS, help=f"trials before the nearest is taken "
                     f"(default {MAX_TRIALS})")
+    ap.add_argument("--min-step", type=float, default=MIN_STEP, help=f"closest mu_r,c to a trial already run that "
+                    f"the search tries (default {MIN_STEP:g}), in (0, 0.1]")
     ap.add_argument("--trial", action="store_true", help="run one trial (--mu-rolling-compaction) and exit")
     ap.add_argument("--mu-rolling-compaction", type=float, default=None)
     ap.add_argument("--count-search-mu", type=float, default=None, help="hold mu_r,c at this value and search the "
@@ -264,8 +273,10 @@ def main(argv=None):
             return 0
         if a.workers < 1:
             raise T.PreparationError(f"workers = {a.workers}: allowed >= 1")
+        if not 0 < a.min_step <= 0.1:
+            raise T.PreparationError(f"min_step = {a.min_step:g}: allowed (0, 0.1]")
         make_specimen(a.size, a.e, a.seed, a.wall_speed_factor, a.workers, a.cache, a.quiet, a.n, a.count_search_mu,
-                      a.max_trials)
+                      a.max_trials, a.min_step)
         return 0
     except T.PreparationError as exc:
         print(f"error: {exc}", file=sys.stderr)
