@@ -131,6 +131,9 @@ def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None):
         for key in (paths if size == "quick" else ("SHV", "Rayleigh_RSN0")):
             rows_per.append(f"{key}_{label}_per  '{key}'  {em:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  ''  "
                             f"'{root}_periodic'  1  {dt_out}  1")
+    if not rows_box:      # an empty table would be a file that runs nothing and reads as a campaign
+        raise FileNotFoundError(f"size: no thesis-way specimen of size {size} yet (make it with `/usr/bin/python3 -m "
+                                f"studies.campaign1.thesis_search --size {size} --e 0.75`); no table written")
     head = "description  path  e  mode  cycles  frequency  max_wall  e_basis  specimen  out  energy  output_interval  !THREADS"
     written = []
     for tag, rows, what in (("", rows_box, "the paths in the box of six walls"),
