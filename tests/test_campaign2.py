@@ -180,3 +180,15 @@ def test_a_specimen_made_at_another_E_is_refused_unless_named(walled, tmp_path):
         run_shear(cfg, tmp_path, quiet=True, figures=False)
     assert not (tmp_path / cfg["label"]).exists()            # refused before anything is written
     SP.check_young(walled[0], walled[1], 1e8)                 # the named variant passes
+
+
+def test_version_1_specimen_is_reused_only_without_an_unconverged_k0_pass():
+    """Procedure 2 differs from 1 only after a K0 pass that did not converge (1 corrected the
+    target from a lagging p' and overshot): a version-1 record whose passes all converged is the
+    same specimen; one with an unconverged pass is refused, saying why."""
+    import types
+    rec = lambda *conv: types.SimpleNamespace(provenance=dict(parameters=dict(          # noqa: E731
+        k0_passes=[dict(converged=c) for c in conv])))
+    assert SP._every_k0_pass_converged(rec(True, True)) is None
+    assert SP._every_k0_pass_converged(rec(False, True, True)) == SP.V1_OVERSHOT
+    assert SP._every_k0_pass_converged(rec()) == SP.V1_OVERSHOT          # no record of the passes: not provable
