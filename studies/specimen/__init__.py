@@ -51,8 +51,8 @@ Cache (studies.specimen.cache.SpecimenCache, passed to every function that makes
 specimen): every trial is logged in results/specimens/trials/<key>.json (small; commit it)
 and its engine state kept in results/tmp/specimen_trials/<key>/ (git-ignored), so re-running
 a command repeats no simulation. <key> hashes the campaign, procedure, n, seed, grading and
-the engine binary (engine_fingerprint(): a rebuilt engine_ext gives other trajectories, so
-its trials are new).
+the engine build (engine_fingerprint(): the binary's hash, or the build string registered for a
+build that moves bit for bit the same, studies.specimen.engine_build).
 
 Files
 -----

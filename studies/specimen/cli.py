@@ -17,7 +17,7 @@ from studies.specimen.yade_vtk import export_vtk, yade_round_trip
 def _make_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen",
                                  description="K0-consolidated periodic specimen at a target void ratio "
-                                             "(subcommands: family, report, inspect, yade, vtk, quick)")
+                                             "(subcommands: family, report, inspect, yade, vtk, quick, engine-build)")
     ap.add_argument("--campaign", type=int, choices=(1, 2, 3), required=True)
     ap.add_argument("--e", type=float, required=True, help="target void ratio at the end of K0 consolidation")
     ap.add_argument("--n", type=int, default=2000, help="particle count (16672 for the thesis e = 0.79 size)")
@@ -35,7 +35,7 @@ def _make_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    cmd = argv[0] if argv and argv[0] in ("family", "report", "inspect", "yade", "vtk", "quick") else None
+    cmd = argv[0] if argv and argv[0] in ("family", "report", "inspect", "yade", "vtk", "quick", "engine-build") else None
     cache = SpecimenCache.default()     # results/specimens (STUDIES_SPECIMEN_CACHE moves the trials)
     try:
         if cmd == "family":
@@ -61,6 +61,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             print_report(rep)
             if a.out:
                 write_json(a.out, rep)
+        elif cmd == "engine-build":       # which engine build the caches are keyed by (specimen.engine_build)
+            from studies.specimen import engine_build
+            return engine_build.main(argv[1:])
         elif cmd == "inspect":
             ap = argparse.ArgumentParser(prog="/usr/bin/python3 -m studies.specimen inspect",
                                          description="summary, material and provenance of a specimen file")

@@ -18,6 +18,7 @@ from engine_ext.atomic_io import atomic_savez
 
 from studies.core.parameters import PREPARATION_SKIN_FRACTION, Campaign
 from studies.physics import inertial
+from studies.specimen import engine_build
 from studies.specimen.cache import SpecimenCache
 
 PROCEDURE = "studies.specimen.k0_compaction_friction_search"
@@ -93,19 +94,12 @@ def void_ratio(sim) -> float:
     return float(sim.volume_m3 / np.sum(4.0 / 3.0 * np.pi * r ** 3) - 1.0)
 
 
-_FINGERPRINT: dict = {}
-
-
 def engine_fingerprint() -> str:
-    """SHA-256 (first 16 hex) of the engine_ext binary: trials are only reused with the same build,
-    since any change of the force loop changes the trajectories."""
-    if "v" not in _FINGERPRINT:
-        h = hashlib.sha256()
-        with open(ee._core.__file__, "rb") as fh:
-            for chunk in iter(lambda: fh.read(1 << 20), b""):
-                h.update(chunk)
-        _FINGERPRINT["v"] = f"engine_ext {ee.__version__} build {h.hexdigest()[:16]}"
-    return _FINGERPRINT["v"]
+    """The engine build string trials and specimens are keyed by: the binary's SHA-256, or the
+    string first registered for a build that moves the same (studies.specimen.engine_build), so
+    that a refactor which changes no number keeps the caches, and any change of the force loop
+    still changes the trajectories' key."""
+    return engine_build.engine_build()
 
 
 def cache_key(camp: Campaign, n: int, seed: int, proc: Procedure = DEFAULT_PROCEDURE) -> str:
