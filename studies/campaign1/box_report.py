@@ -223,13 +223,12 @@ def figures(found, size):
                     continue
                 c = r["series"]
                 p = c.get("p_cube9_kPa", c["p_kPa"])
-                extra = {"periodic_at_delivered_shear": ", gamma_SH 0.66 % (as delivered by the box)",
-                         "periodic_K0_matched": ", K0 matched"}.get(r["boundary"], "")
+                extra, ls = {"periodic_at_delivered_shear": (", gamma_SH 0.66 % (as delivered by the box)", "--"),
+                             "periodic_K0_matched": (", K0 matched", ":")}.get(r["boundary"], ("", "-"))
                 if r["boundary"] == "six_walls" and r["summary"]["cycles_run"] > 100.5:
                     extra = f", run on to {r['summary']['cycles_run']:.0f} cycles"
                 ax.semilogy(c["cycle"], np.maximum(p, 1e-4), label=f"{r['path']} (e {r['e_label']:g}{extra})", lw=1,
-                            ls={"": "-", ", K0 matched": ":"}.get(extra, "--" if "delivered" in extra else "-"),
-                            color=f"C{box_study.PATHS.index(r['path'])}")
+                            ls=ls, color=f"C{box_study.PATHS.index(r['path'])}")
             ax.set_title(f"{boundary.replace('_', ' ')}" + (" (measurement cube)" if boundary == "six_walls" else
                                                             " (cell, the box cube's e)"))
             ax.set_xlabel("cycle")

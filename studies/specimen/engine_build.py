@@ -96,7 +96,7 @@ def behaviour_hash(mu=0.5) -> str:
     for st in canonical_states(mu):
         for k in sorted(st):
             v = st[k]
-            if isinstance(v, np.ndarray) or isinstance(v, (list, tuple)):
+            if isinstance(v, (np.ndarray, list, tuple)):
                 a = np.ascontiguousarray(np.asarray(v))
                 if a.dtype.kind in "fiub":
                     h.update(k.encode())
