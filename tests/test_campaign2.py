@@ -192,3 +192,14 @@ def test_version_1_specimen_is_reused_only_without_an_unconverged_k0_pass():
     assert SP._every_k0_pass_converged(rec(True, True)) is None
     assert SP._every_k0_pass_converged(rec(False, True, True)) == SP.V1_OVERSHOT
     assert SP._every_k0_pass_converged(rec()) == SP.V1_OVERSHOT          # no record of the passes: not provable
+
+
+def test_a_finding_is_decided_by_a_contradicting_part_even_with_a_run_missing():
+    # parts: True agrees, False contradicts, None unmeasured
+    assert report.conjunction([True, False], complete=False) is False
+    assert report.conjunction([True], complete=False) is None          # agreeing so far, a run missing
+    assert report.conjunction([True, None], complete=True) is None
+    assert report.conjunction([True, True], complete=True) is True
+    assert report.conjunction([], complete=True) is None
+    # the frequency study's expectations are the thesis's: 10 and 50 Hz liquefy, 2 and 5 Hz do not
+    assert report.FREQUENCY_EXPECTED == {2.0: False, 5.0: False, 10.0: True, 50.0: True}

@@ -65,6 +65,19 @@ def mark(ok, measured, criterion):
     return (AGREE if ok else DISAGREE), measured, criterion
 
 
+def conjunction(parts_ok, complete):
+    """A finding made of parts: False when a measured part contradicts the thesis (even while
+    another part's run is missing), True when every part is measured and agrees, otherwise None
+    (not testable). parts_ok: True / False / None (not measured) per part."""
+    if any(v is False for v in parts_ok):
+        return False
+    return True if complete and parts_ok and all(v is True for v in parts_ok) else None
+
+
+# the thesis's frequency study (ch. 5) at 50 % and 100 %: liquefied?
+FREQUENCY_EXPECTED = {2.0: False, 5.0: False, 10.0: True, 50.0: True}
+
+
 def _cyclic_2hz(runs, A):
     """The walled cyclic run at amplitude A at the thesis's 2 Hz, or the quick mode's raised
     frequency when it is the only one (small amplitudes)."""
@@ -170,34 +183,47 @@ def findings(out, runs):
             mark(r["liquefied"] and rec, f"liquefied at cycle {_s(lc)}; p' peaks per later cycle "
                   f"{', '.join(f'{v:.1f}' for v in pmax)} kPa; stop {r['stop']} ({r['frequency_hz']:.3g} Hz)",
                   "liquefies, and p' recovers above 5 kPa in a later cycle"))
-    big = [_cyclic_2hz(runs, A) for A in (0.5, 1.0)]
-    if all(big) and m:
-        t50, t100 = big[0]["tau_stable_kPa"], big[1]["tau_stable_kPa"]
-        ok = None if None in (t50, t100, m["tau_stable_kPa"]) else \
-            (abs(t50 / t100 - 1) < 0.25 and max(t50, t100) < m["tau_stable_kPa"])
-        bands = [b["shear_band_z_over_H"] for b in big]
+    # A finding is a conjunction: with one of its runs missing, a part measured against the thesis
+    # still decides it ("disagrees"); otherwise it stays not testable.
+    big = {A: _cyclic_2hz(runs, A) for A in (0.5, 1.0)}
+    have_big = {A: r for A, r in big.items() if r}
+    missing = [f"{100 * A:g} %" for A, r in big.items() if not r]
+    gone = f"; no run at {', '.join(missing)}" if missing else ""
+
+    def partial(parts_ok):
+        return conjunction(parts_ok, complete=not missing)
+    if have_big:
+        ts = {A: r["tau_stable_kPa"] for A, r in have_big.items()}
+        mono = m["tau_stable_kPa"] if m else None
+        parts = [None if t is None or mono is None else t < mono for t in ts.values()]
+        if len(ts) == 2 and None not in ts.values():
+            parts.append(abs(ts[0.5] / ts[1.0] - 1) < 0.25)
         add("Cyclic 50 % and 100 %: a constant tau about the same at both, below the monotonic one",
-            mark(ok, f"tau stable {_s(t50)} / {_s(t100)} kPa; monotonic {_s(m['tau_stable_kPa'])} kPa",
-                  "|t50/t100 - 1| < 25 % and both below the monotonic"))
-        add("Cyclic 50 % and 100 %: a band near the top", mark(all(b is not None and b > 0.6 for b in bands),
-            "band z/H " + " / ".join(_s(b, "{:.2f}") for b in bands), "z/H > 0.6 in the last cycle"))
-        add("Cyclic 50 % and 100 %: Phi_d about 0.15", mark(all(abs(b["phi_d_final"] - 0.15) < 0.05 for b in big),
-            f"Phi_d final {big[0]['phi_d_final']:.3f} / {big[1]['phi_d_final']:.3f}", "within 0.05 of 0.15"))
+            mark(partial(parts), "tau stable " + " / ".join(f"{100 * A:g} %: {_s(t)}" for A, t in ts.items())
+                 + f" kPa; monotonic {_s(mono)} kPa" + gone, "|t50/t100 - 1| < 25 % and both below the monotonic"))
+        bands = {A: r["shear_band_z_over_H"] for A, r in have_big.items()}
+        add("Cyclic 50 % and 100 %: a band near the top",
+            mark(partial([None if b is None else b > 0.6 for b in bands.values()]),
+                 "band z/H " + " / ".join(f"{100 * A:g} %: {_s(b, '{:.2f}')}" for A, b in bands.items()) + gone,
+                 "z/H > 0.6 in the last cycle"))
+        add("Cyclic 50 % and 100 %: Phi_d about 0.15",
+            mark(partial([abs(r["phi_d_final"] - 0.15) < 0.05 for r in have_big.values()]),
+                 "Phi_d final " + " / ".join(f"{100 * A:g} %: {r['phi_d_final']:.3f}" for A, r in have_big.items())
+                 + gone, "within 0.05 of 0.15"))
     else:
         add("Cyclic 50 % and 100 %: constant tau, band, Phi_d 0.15", mark(None, "runs missing", ""))
+    expect = FREQUENCY_EXPECTED
     for A in (0.5, 1.0):
         fs = {f: _pick(runs, programme="cyclic", amplitude=A, frequency=f) for f in FREQUENCY_STUDY_HZ}
         have = {f: v[0] for f, v in fs.items() if v}
-        if len(have) == 4:
-            liq = {f: have[f]["liquefied"] for f in have}
-            ok = (not liq[2.0]) and (not liq[5.0]) and liq[10.0] and liq[50.0]
-            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", mark(ok,
-                "liquefied: " + ", ".join(f"{f:g} Hz {liq[f]}" for f in sorted(liq)) + "; peak I at p'0: " +
-                ", ".join(f"{have[f]['config']['inertial_number_at_p0']:.2g}" for f in sorted(have)),
-                "as the thesis"))
-        else:
-            add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", mark(None,
-                f"runs at {sorted(have)} Hz only", ""))
+        liq = {f: have[f]["liquefied"] for f in have}
+        ok = conjunction([liq[f] == expect[f] for f in liq], complete=len(have) == len(expect))
+        lacking = sorted(set(expect) - set(have))
+        add(f"Frequency at {100 * A:g} %: 10 and 50 Hz liquefy, 2 and 5 Hz do not", mark(ok,
+            ("liquefied: " + ", ".join(f"{f:g} Hz {liq[f]}" for f in sorted(liq)) + "; peak I at p'0: " +
+             ", ".join(f"{have[f]['config']['inertial_number_at_p0']:.2g}" for f in sorted(have))
+             if have else "no run") + (f"; no run at {', '.join(f'{f:g}' for f in lacking)} Hz" if lacking else ""),
+            "as the thesis"))
     add("Frequency: no effect from 0.1 to 10 %", mark(None, "the frequency study here covers 50 % and 100 % only "
         "(quick mode already raises the small amplitudes' frequency)", ""))
     return F
