@@ -285,19 +285,30 @@ def test_parallel_regions_really_get_two_threads():
         ee._core.openmp_team_size(0)
 
 
+def _touching(sim):
+    c = sim.contacts()
+    return set(zip(np.asarray(c["i"]).tolist(), np.asarray(c["j"]).tolist()))
+
+
 @pytest.mark.skipif(len(ee._core.kernel_isas) < 2, reason="this CPU runs no lane kernel (no AVX2): one path only")
 def test_lane_pair_loops_are_bitwise_the_one_contact_loop(dense500):
     """The lane pair loops (AVX2: four contacts per lane group; AVX-512: eight, where the CPU has
     them) give bitwise the same positions, spins, forces, contact states and stress as the
     one-contact loop (sse2) after 2000 steps of CV shear at 5 % strain, with rolling and twisting
     on, rolling off and twisting off. The runs slide (> 10 % of the contacts) and reach the
-    rolling limit (> 10 %), so both capped branches are exercised."""
-    for kw in ({}, dict(rolling=False), dict(twisting=False)):
+    rolling limit (> 10 %), so both capped branches are exercised. With the energy bookkeeping
+    on, the energy totals too are the same to the bit: each contact's terms, the closing terms of
+    contacts that open included (the test checks that some of the first step's open), are summed in
+    pair order."""
+    for kw in ({}, dict(rolling=False), dict(twisting=False), dict(energy=True)):
         runs = {}
         for isa in ee._core.kernel_isas:
             sim = _sim(dense500, kernel_isa=isa, **kw)
             sim.set_strain_path(ee.strain_path(frequency_hz=50.0, ramp_cycles=0.0, gxy=0.05))
+            sim.run(1)
+            touching0 = _touching(sim)
             sim.run(2000)
+            assert touching0 - _touching(sim), "no contact opened: the closing terms untested"
             st = sim.contact_stats()
             assert st["sliding_fraction"] > 0.1
             if kw.get("rolling", True):
@@ -305,6 +316,10 @@ def test_lane_pair_loops_are_bitwise_the_one_contact_loop(dense500):
             c = sim.contacts()
             runs[isa] = [sim.positions_m, sim.get_state()["spins_rad_per_s"], sim.forces_N, sim.stress_Pa(),
                          c["tangential_force_on_i_N"], c["rolling_moment_on_i_Nm"], c["sliding"]]
+            if kw.get("energy"):
+                e = sim.energy()
+                assert e["dissipated_normal_J"] > 0 and e["dissipated_sliding_J"] > 0 and e["boundary_work_J"] != 0
+                runs[isa].append([e[k] for k in sorted(e)])
         for isa in ee._core.kernel_isas[1:]:
             for a, b in zip(runs["sse2"], runs[isa]):
                 np.testing.assert_array_equal(np.asarray(a), np.asarray(b), err_msg=f"{isa} against sse2, {kw}")

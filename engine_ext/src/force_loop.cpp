@@ -45,8 +45,7 @@ constexpr long kChunk = 256;
 // 64,000 particles (docs/performance_history.md, "Prefetching").
 constexpr int kGatherAhead = 64;
 
-// One contact at a time (energy bookkeeping on, whose sums run in pair order with everything
-// else; or no AVX2).
+// One contact at a time (kernel_isa sse2, or a CPU without AVX2).
 template <bool ROLLING, bool TWIST, bool ENERGY>
 EE_FLATTEN void pair_chunk(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& material,
                            double dt, double max_overlap_ratio, long begin, long end, StepSums& sums,
@@ -94,9 +93,8 @@ StepSums pair_forces(const Particles& P, PairList& pairs, const PeriodicCell& ce
   for (long c = 0; c < chunks; ++c) {
     StepSums local;  // accumulated in the thread's own memory: no false sharing
     const long begin = c * kChunk, end = std::min(m, (c + 1) * kChunk);
-    // Energy on: one contact at a time, so its sums keep the pair order (pair_lanes.cpp).
-    if (!ENERGY && isa != KernelIsa::sse2)
-      lane_chunk<ROLLING, TWIST>(isa, P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local, sink);
+    if (isa != KernelIsa::sse2)  // energy on too: its sums keep the pair order (pair_lanes.cpp)
+      lane_chunk<ROLLING, TWIST, ENERGY>(isa, P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local, sink);
     else
       pair_chunk<ROLLING, TWIST, ENERGY>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local, sink);
     partial[c] = local;

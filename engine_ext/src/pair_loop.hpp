@@ -135,6 +135,25 @@ EE_HOT void walk_pairs(const Particles& P, PairList& pairs, const PeriodicCell& 
   }
 }
 
+// The same walk, with the pairs that do not touch handed to close(p, l, d2) (the lane loop with
+// energy on keeps their closing terms in pair order).
+template <bool ROLLING, class Touch, class Close>
+EE_HOT void walk_pairs_split(const Particles& P, const PairList& pairs, const PeriodicCell& cell, long begin, long end,
+                             Touch&& touch, Close&& close) {
+  const Mat3& H = cell.H();
+  const long n_pairs = static_cast<long>(pairs.size());
+  const bool prefetch = pairs.size() >= kPrefetchFromPairs;
+  for (long p = begin; p < end; ++p) {
+    if (prefetch) prefetch_ahead(P, pairs, p, n_pairs);
+    const int i = pairs.i[p], j = pairs.j[p];
+    const Vec3 l = branch_vector(P, pairs, H, p);
+    const double ri = P.radius_m[i], rj = P.radius_m[j];
+    const double d2 = l.squaredNorm();
+    if (d2 >= (ri + rj) * (ri + rj)) close(p, l, d2);
+    else touch(p, i, j, l, ri, rj, d2);
+  }
+}
+
 // The stress and overlap watch of one touching pair, in pair order (the sums are order-exact).
 inline void add_pair_sums(StepSums& sums, const Vec3& force1, const Vec3& l, double s, double ri, double rj,
                           double overlap_watch, long p) {
@@ -149,9 +168,9 @@ inline void add_pair_sums(StepSums& sums, const Vec3& force1, const Vec3& l, dou
   }
 }
 
-// The lane loop for one chunk of pairs [begin, end), energy off, in the instruction set `isa`
-// (avx2: four lanes, avx512: eight; pair_lanes.cpp). Not for KernelIsa::sse2.
-template <bool ROLLING, bool TWIST>
+// The lane loop for one chunk of pairs [begin, end), in the instruction set `isa` (avx2: four
+// lanes, avx512: eight; pair_lanes.cpp). Not for KernelIsa::sse2.
+template <bool ROLLING, bool TWIST, bool ENERGY>
 void lane_chunk(KernelIsa isa, const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
                 double dt, double max_overlap_ratio, long begin, long end, StepSums& sums, ForceSink sink);
 
