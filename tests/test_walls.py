@@ -311,3 +311,28 @@ def test_a_plane_wall_across_a_periodic_axis_is_refused():
     with pytest.raises(ValueError, match=r"walls\[0\]\.normal: not perpendicular to the periodic cell vector 0"):
         ee.simulation([[0.005, 0.005, 0.005]], [1e-3], np.eye(3) * 0.01, periodic=(True, True, False),
                       walls=[ee.plane_wall((0.0, 0, 0), (1, 0, 1))])
+
+
+@pytest.mark.parametrize("skins_per_step, warns", [(2.0, True), (0.01, False)])
+def test_walls_that_force_a_rebuild_every_step_say_so_once(skins_per_step, warns):
+    """A wall that moves by the neighbour skin every step makes the engine rebuild its lists on
+    every step; the run says so in one RuntimeWarning, once, naming the skin; a slow wall does not.
+    Two spheres at rest between two plane walls, the top one withdrawing (nothing touches it)."""
+    import warnings
+    x = [[0.005, 0.005, 0.004], [0.005, 0.005, 0.006]]
+    skin_m = 0.1 * 2 * 1e-3   # skin_fraction x 2 r_max
+
+    def scene(speed_m_s):
+        top = ee.plane_wall((0.0, 0.0, 0.02), (0, 0, -1), velocity_m_per_s=(0.0, 0.0, speed_m_s))
+        return ee.simulation(x, [1e-3, 1e-3], np.diag([0.01, 0.01, 0.03]), periodic=(True, True, False),
+                             walls=[ee.plane_wall((0.0, 0.0, 0.0), (0, 0, 1)), top],
+                             options=ee.options(skin_fraction=0.1))
+    sim = scene(skins_per_step * skin_m / scene(0.0).dt_s)   # the wall moves skins_per_step skins a step
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        sim.run(50)
+        sim.run(50)
+    msgs = [str(w.message) for w in got if issubclass(w.category, RuntimeWarning) and "rebuilt" in str(w.message)]
+    assert len(msgs) == (1 if warns else 0), msgs
+    if warns:
+        assert "neighbour skin (0.0002 m)" in msgs[0] and "skin_fraction" in msgs[0]

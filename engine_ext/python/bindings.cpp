@@ -344,6 +344,8 @@ PYBIND11_MODULE(_core, m) {
                py::gil_scoped_release release;
                r = s.run(n);
              }
+             const std::string w = s.take_warning();
+             if (!w.empty() && PyErr_WarnEx(PyExc_RuntimeWarning, w.c_str(), 1) < 0) throw py::error_already_set();
              return py::make_tuple(r.steps, to_string(r.stop));
            }, py::arg("n_steps"), "Advance n steps (or until a stop rule); returns (steps, stop_reason).")
       .def_property("positions_m", [](const Simulation& s) { return from_vec3(to_user(s, s.P.x)); },

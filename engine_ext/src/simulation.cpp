@@ -380,7 +380,23 @@ void Simulation::step() {
   double wall_drift = 0.0;
   for (const auto& w : walls)
     wall_drift = std::max(wall_drift, wall_drift_since_build_m(w, cell.H(), neighbors.cell_H_at_build));
-  if (neighbors.needs_rebuild(cell, std::sqrt(is.max_fluct_disp2_m2), wall_drift)) rebuild_neighbors();
+  const double fluct_m = std::sqrt(is.max_fluct_disp2_m2);
+  if (neighbors.needs_rebuild(cell, fluct_m, wall_drift)) {
+    // the walls alone asked for it: count the steps in a row
+    const bool by_walls = !neighbors.needs_rebuild(cell, fluct_m, 0.0);
+    wall_rebuild_streak = by_walls ? wall_rebuild_streak + 1 : 0;
+    rebuild_neighbors();
+    if (wall_rebuild_streak == kWallRebuildStreak && !wall_rebuild_warned) {
+      wall_rebuild_warned = true;
+      std::ostringstream msg;
+      msg << "walls: a wall moves by the neighbour skin (" << neighbors.skin_m << " m) or more every step (wall drift "
+          << wall_drift << " m in one step), so the neighbour lists were rebuilt on " << kWallRebuildStreak
+          << " steps in a row (at step " << step_count << "); raise skin_fraction, or slow the walls or the time step";
+      pending_warning = msg.str();
+    }
+  } else {
+    wall_rebuild_streak = 0;
+  }
   lap(t, phase_times.rebuild_s);  // with the cell advance and the rebuild test
 }
 

@@ -2,6 +2,7 @@
 //   neighbours (if needed) -> pair forces -> gather -> wall forces -> controllers -> integrate
 //   -> cell and walls.
 #pragma once
+#include <string>
 #include <array>
 #include <vector>
 
@@ -65,6 +66,13 @@ class Simulation {
   long unbalanced_every = 50;     // servos read the unbalanced force this often
   StopReason last_stop = StopReason::none;
   PhaseTimes phase_times;
+  // Walls that move by the skin every step force a neighbour rebuild every step: after this many
+  // such steps in a row the run says so, once (take_warning; the Python layer warns).
+  static constexpr long kWallRebuildStreak = 20;
+  long wall_rebuild_streak = 0;
+  bool wall_rebuild_warned = false;
+  std::string pending_warning;
+  std::string take_warning() { std::string w; w.swap(pending_warning); return w; }
 
   // The volume the Love-Weber stress is taken over: the cell, or between two opposed plane
   // walls across the one non-periodic axis of a cell periodic along the other two.
