@@ -73,8 +73,8 @@ static Simulation jostled_lattice() {
 }
 
 // One thread in id order adds each pair to its particles as it goes (ForceSink); that must be
-// bitwise the gather's sum, in both pair loops (the lanes, energy off; one contact at a time:
-// sse2, or energy on), and is only allowed when the gather's order is pair order.
+// bitwise the gather's sum, in both pair loops (the lanes; one contact at a time: sse2), and is
+// only allowed when the gather's order is pair order.
 TEST(Simulation, ForceSinkIsBitwiseTheGather) {
   Simulation sim = jostled_lattice();
   ASSERT_TRUE(sim.pairs.gather_in_pair_order);

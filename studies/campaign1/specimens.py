@@ -183,8 +183,8 @@ def make_simulation(spec, state, threads=1, energy=False):
     specimen from elsewhere): the specimen's contact table on the rebuilt pair list
     (studies.specimen.history). Time, step count, accumulators and energy totals start at
     zero (the path starts at t = 0)."""
-    # energy: the dissipation bookkeeping (the pair loop then takes one contact at a time; the
-    # motion is the same bit for bit, docs/performance.md)
+    # energy: the dissipation bookkeeping (in the lane pair loop too since issue 30; the motion
+    # is the same bit for bit either way, docs/performance.md)
     opt = ee.options(rolling=True, twisting=True, local_damping=0.0, threads=int(threads), energy=bool(energy))
     sim = ee.simulation(spec.positions_m, spec.radii_m, spec.cell_H_m, material=CAMPAIGN.material(), options=opt,
                         steps_per_cycle_N=STEPS_PER_CYCLE_N, periodic=tuple(spec.periodic),
