@@ -169,6 +169,7 @@ def main(argv=None):
     ap.add_argument("--no-peers", action="store_true", help="skip LAMMPS and LIGGGHTS")
     ap.add_argument("--quick", action="store_true", help="fewer steps and no 64k scaling point")
     ap.add_argument("--repeat", type=int, default=3, help="alternating 1/2-thread engine runs (median reported)")
+    ap.add_argument("--no-box", action="store_true", help="skip the six-wall box at 16,672 (bench.box)")
     ap.add_argument("--results", default=str(ROOT / "bench" / "RESULTS.md"))
     a = ap.parse_args(argv)
     steps = 4000 if a.quick else a.steps
@@ -223,6 +224,14 @@ def main(argv=None):
     out["reorder_gain_2k"] = e1["pps"] / e1_noreorder["pps"]
     out.update(scaling_runs(pack, steps, e1["dt_s"], a.quick))
     out.update(thesis_size_threads(pack, steps, e1["dt_s"], 1 if a.quick else a.repeat))
+    if not a.no_box:  # the thesis's box at 16,672 beside the periodic 16,000, campaign 1's law (bench.box)
+        from bench import box
+        print("[bench] the six-wall box at the thesis's size and the periodic 16,000, campaign 1's law ...", flush=True)
+        try:
+            out.update(box.measure(steps=500 if a.quick else 1500, repeat=1 if a.quick else a.repeat))
+        except box.NoBoxSpecimen as exc:
+            out["box_skipped"] = str(exc)
+            print(f"[bench] {exc}", flush=True)
     out.update(reference_path_estimate(out))
     out["peak_rss_kB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     Path(a.json).parent.mkdir(parents=True, exist_ok=True)
@@ -328,6 +337,10 @@ def reference_path_estimate(o):
                reference_path_wall_h=wall_s / 3600.0)
     if "ext_pps_2t_16k" in o:  # one path on both cores, at the measured 2-thread throughput of that size
         out["reference_path_wall_h_2t"] = ref["n"] * steps / o["ext_pps_2t_16k"] / 3600.0
+    if "reference_path_wall_h_box_2t" in o:  # the thesis's path is run in its box: that is the figure
+        out["reference_path_wall_h_2t_periodic"] = out.pop("reference_path_wall_h_2t", None)
+        out["reference_path_wall_h_2t"] = o["reference_path_wall_h_box_2t"]
+        out["reference_path_wall_h_1t_box"] = o["reference_path_wall_h_box_1t"]
     if "ext_pps_1t_16k_no_reorder" in o:  # as a campaign runs it: 1 thread, creation order
         out["reference_path_wall_h_campaign"] = ref["n"] * steps / o["ext_pps_1t_16k_no_reorder"] / 3600.0
     return out

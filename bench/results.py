@@ -18,6 +18,39 @@ def _target(ok):
     return "met" if ok else "**not met**"
 
 
+def box_lines(o):
+    """The thesis's box (bench.box) beside the periodic specimen at the same N, if it ran."""
+    if "box_pps_1t_16k" not in o:
+        return []
+    b, ref = o, o["reference_path"]
+    return [
+        "## The thesis's box at its size (bench.box)", "",
+        f"Campaign 1's law and dt (Eq. 3.23, N = 15: dt = {b['dt_s']:.4e} s), path {b['path']} at "
+        f"{b['frequency_hz']:g} Hz from full amplitude, {b['steps']} timed steps, medians of {b['repeat']} alternating "
+        f"runs. Box: {b['box_specimen']['source']} ({b['box_specimen']['n']} spheres in "
+        f"{b['box_specimen']['edge_m'] * 1e3:g} mm, Z {b['box_specimen']['Z']:.2f}); periodic: "
+        f"{b['periodic_specimen']['source']} ({b['periodic_specimen']['n']}, Z {b['periodic_specimen']['Z']:.2f}). "
+        "Creation order, as the campaigns run; M particle-steps/s.", "",
+        "| scene | 1 thread | 2 threads | 2 / 1 |", "|---|---|---|---|",
+        f"| periodic, {b['periodic_specimen']['n']:,} | {_m(b['periodic_c1_pps_1t_16k'])} | {_m(b['periodic_c1_pps_2t_16k'])} | "
+        f"{b['periodic_c1_pps_2t_16k'] / b['periodic_c1_pps_1t_16k']:.2f}x |",
+        f"| box, {b['box_specimen']['n']:,} | {_m(b['box_pps_1t_16k'])} | {_m(b['box_pps_2t_16k'])} | {b['box_thread_speedup_16k']:.2f}x |",
+        f"| box, {b['box_specimen']['n']:,}, energy bookkeeping on (as campaign 1 runs its box) | {_m(b['box_energy_pps_1t_16k'])} | "
+        f"{_m(b['box_energy_pps_2t_16k'])} | {b['box_energy_pps_2t_16k'] / b['box_energy_pps_1t_16k']:.2f}x |", "",
+        f"- The box / the periodic specimen: **{b['box_over_periodic_1t']:.2f}x** on 1 thread, "
+        f"{b['box_over_periodic_2t']:.2f}x on 2 (target >= 0.9x: {_target(b['box_over_periodic_1t'] >= 0.9)}).",
+        f"- Per force-carrying contact (the box carries {b['contacts_per_particle_box']:.2f} contacts per particle under "
+        f"the path, the periodic specimen {b['contacts_per_particle_periodic']:.2f}): the box / the periodic "
+        f"specimen {b['box_over_periodic_per_contact_1t']:.2f}x on 1 thread.",
+        f"- The energy bookkeeping costs {b['box_energy_cost_1t']:.2f}x on 1 thread.",
+        f"- **The reference path** (box, {ref['n']} spheres, {ref['frequency_hz']:g} Hz, {ref['cycles']} cycles = "
+        f"{ref['steps'] / 1e6:.0f} M steps), as campaign 1 runs it: **{b['reference_path_wall_h_box_1t']:.1f} h** on "
+        f"1 thread, **{b['reference_path_wall_h_box_2t']:.1f} h** on 2 (target <= 14 h on 2 cores: "
+        f"{_target(b['reference_path_wall_h_box_2t'] <= 14)}); energy bookkeeping off: "
+        f"{b['reference_path_wall_h_box_1t_energy_off']:.1f} h and {b['reference_path_wall_h_box_2t_energy_off']:.1f} h.",
+        ""]
+
+
 def write_results(o, a, path):
     cmd = "/usr/bin/python3 -m bench" + (" --quick" if a.quick else "") + (" --no-yade" if a.no_yade else "") + \
         (" --no-peers" if a.no_peers else "")
@@ -97,6 +130,7 @@ def write_results(o, a, path):
         + (f"; as the campaigns run a path (1 thread, creation order, N = {o.get('threads_n')}: "
            f"{o['ext_pps_1t_16k_no_reorder']/1e6:.2f} M, median of {_all(o['ext_pps_1t_16k_no_reorder_all'])} M): "
            f"{o['reference_path_wall_h_campaign']:.0f} h." if "reference_path_wall_h_campaign" in o else "."), "",
+        *box_lines(o),
         "## Cost against N", "",
         "| N | M particle-steps/s (fastest pass) | all passes | ns per contact-step | bytes/particle |",
         "|---|---|---|---|---|"]
