@@ -486,3 +486,35 @@ def test_threads_beyond_the_cores_are_accepted_with_one_warning():
     assert o.threads == cores + 3
     msgs = [str(x.message) for x in w if "exceeds" in str(x.message)]
     assert len(msgs) == 1 and f"threads = {cores + 3}" in msgs[0] and "accepted" in msgs[0]
+
+
+def test_the_engine_mixing_and_time_step_bound_to_python_are_the_equations_and_the_simulations():
+    """ee._core.mix_pair / mix_wall give Eq. 3.7-3.11 (k_n = E d_i E d_j / (E d_i + E d_j), wall
+    E_b d, c_n = 2 eta sqrt(m* k_n), k_t = r_k k_n), derived here independently; critical_timestep
+    gives the dt a simulation of those radii and walls takes (Eq. 3.23), to the bit."""
+    mat = ee.material(young_Pa=2e8, density_kg_m3=2650.0, restitution=0.4, stiffness_ratio=0.8, mu=0.5,
+                      mu_rolling=0.3)
+    ri, rj = 0.8e-3, 1.1e-3
+    mi, mj = (2650.0 * 4.0 / 3.0 * math.pi * r ** 3 for r in (ri, rj))
+    eta = ee.damping_ratio_from_restitution(0.4)
+    c = ee._core.mix_pair(mat, ri, mi, rj, mj)
+    kn = (2e8 * 2 * ri) * (2e8 * 2 * rj) / (2e8 * 2 * ri + 2e8 * 2 * rj)
+    assert c["kn_N_per_m"] == pytest.approx(kn, rel=1e-15)
+    assert c["kt_N_per_m"] == pytest.approx(0.8 * kn, rel=1e-15)
+    assert c["cn_N_s_per_m"] == pytest.approx(2 * eta * math.sqrt(mi * mj / (mi + mj) * kn), rel=1e-14)
+    assert (c["mu_static"], c["mu_rolling"], c["no_slip"]) == (0.5, 0.3, False)
+    w = ee._core.mix_wall(mat, ri, mi, 1e9, wall_mu=0.2, no_slip=True)
+    kw = (2e8 * 2 * ri) * (1e9 * 2 * ri) / (2e8 * 2 * ri + 1e9 * 2 * ri)
+    assert w["kn_N_per_m"] == pytest.approx(kw, rel=1e-15)
+    assert w["cn_N_s_per_m"] == pytest.approx(2 * eta * math.sqrt(mi * kw), rel=1e-14)
+    assert (w["mu_static"], w["no_slip"]) == (0.2, True)
+    radii = [ri, rj, 1.0e-3]
+    x = [[0.003, 0.003, 0.003], [0.006, 0.006, 0.006], [0.003, 0.006, 0.006]]
+    for walls in ([], [5e8]):
+        sim = ee.simulation(x, radii, np.eye(3) * 0.01, material=mat, periodic=(True, True, not walls),
+                            walls=[ee.wall(0.0, 1, young_Pa=walls[0]), ee.wall(0.01, -1, young_Pa=walls[0])]
+                            if walls else [])
+        t = ee._core.critical_timestep(radii, mat, walls, 15.0)
+        assert t["dt_s"] == sim.dt_s
+        # a wall's m/k_n = m (E + E_b) / (E E_b d) never falls below a pair's m / (E d)
+        assert t["critical_contact"] == "particle-particle"

@@ -38,12 +38,12 @@ def speedup(threads: int) -> float:
 
 
 def time_step_s() -> float:
-    """Eq. 3.23 for the campaign-1 spheres: dt = pi / (2 N) sqrt(m* / k_n), N = 15, with
-    k_n = E d / 2 (two springs E d in series, Eq. 3.7-3.8) and m* = m / 2 (Eq. 3.11)."""
+    """Eq. 3.23 for the campaign-1 spheres (dt = pi / (2 N) sqrt(m* / k_n), N = 15), as the engine
+    takes it for them: its own critical_timestep, walls of the campaign's E included."""
+    import engine_ext as ee
     from studies.campaign1.config import CAMPAIGN as C, STEPS_PER_CYCLE_N
-    m = C.density_kg_m3 * math.pi * C.diameter_m ** 3 / 6.0
-    kn = C.young_Pa * C.diameter_m / 2.0
-    return math.pi / (2.0 * STEPS_PER_CYCLE_N) * math.sqrt(0.5 * m / kn)
+    return ee._core.critical_timestep([0.5 * C.diameter_m], C.material(), [C.wall_young_Pa],
+                                      STEPS_PER_CYCLE_N)["dt_s"]
 
 
 def measured_pps_1t(roots) -> tuple:

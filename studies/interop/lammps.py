@@ -75,12 +75,14 @@ def lammps_law(material: dict, diameter_m: float) -> dict:
     import engine_ext as ee
     E, rho, d = float(material["young_Pa"]), float(material["density_kg_m3"]), float(diameter_m)
     r = 0.5 * d
-    kn = (E * d) * (E * d) / (E * d + E * d)               # Eq. 3.7-3.8
-    kt = float(material.get("stiffness_ratio", 1.0)) * kn
     m = rho * 4.0 / 3.0 * math.pi * r ** 3
-    m_eff = m * m / (m + m)                                 # Eq. 3.11
-    eta = ee.damping_ratio_from_restitution(float(material["restitution"]))
-    cn = 2.0 * eta * math.sqrt(m_eff * kn)                  # Eq. 3.10
+    mat = ee.material(young_Pa=E, density_kg_m3=rho, restitution=float(material["restitution"]),
+                      stiffness_ratio=float(material.get("stiffness_ratio", 1.0)), mu=float(material["mu"]),
+                      mu_rolling=float(material["mu_rolling"]))
+    c = ee._core.mix_pair(mat, r, m, r, m)                 # the engine's own mixing (Eq. 3.7-3.11)
+    kn, kt, cn = c["kn_N_per_m"], c["kt_N_per_m"], c["cn_N_s_per_m"]
+    m_eff = m * m / (m + m)                                 # Eq. 3.11 (LAMMPS's eta_n0 = c_n / m*)
+    eta = mat.damping_ratio()
     r_eff = r * r / (r + r)
     return dict(kn_N_per_m=kn, kt_N_per_m=kt, damping_eta=eta, cn_N_s_per_m=cn,
                 eta_n0_per_s=cn / m_eff, mu=float(material["mu"]), mu_rolling=float(material["mu_rolling"]),
