@@ -11,6 +11,7 @@ add_library(engine_ext_core STATIC
   src/scene.cpp
   src/neighbor_search.cpp
   src/force_loop.cpp
+  src/mixing.cpp
   src/pair_lanes.cpp
   src/integrator.cpp
   src/controllers.cpp

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "engine_ext/measures.hpp"
+#include "engine_ext/mixing.hpp"
 #include "engine_ext/reorder.hpp"
 
 #ifdef _OPENMP

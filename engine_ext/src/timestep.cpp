@@ -6,7 +6,7 @@
 #include <cmath>
 #include <limits>
 
-#include "engine_ext/contact_law.hpp"
+#include "engine_ext/mixing.hpp"
 
 namespace ee {
 

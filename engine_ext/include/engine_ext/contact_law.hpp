@@ -13,18 +13,7 @@
 
 namespace ee {
 
-// ---- parameter mixing (thesis Eq. 3.7-3.11, 3.18) ---------------------------------
-
-// Stiffness of one body: k = E * L with L the particle diameter (Eq. 3.8, 3.9).
-inline double body_stiffness(double young_Pa, double diameter_m) { return young_Pa * diameter_m; }
-
-// Series springs (Eq. 3.7).
-inline double series_stiffness(double k1, double k2) { return k1 * k2 / (k1 + k2); }
-
-// Effective mass (Eq. 3.11); a wall is passed as m2 = +inf.
-inline double effective_mass(double m1, double m2) {
-  return std::isinf(m2) ? m1 : m1 * m2 / (m1 + m2);
-}
+// ---- rolling radius (thesis Eq. 3.18; the mixing formulas are in mixing.hpp) --------------
 
 // Rolling radius from the two lever arms (Eq. 3.18): 1/R_r = 1/|r_1| + 1/|r_2|.
 template <class R> EE_HOT R rolling_radius(R lever1_m, R lever2_m) {
@@ -32,11 +21,6 @@ template <class R> EE_HOT R rolling_radius(R lever1_m, R lever2_m) {
 }
 // Against a wall (|r_2| -> inf): R_r = |r_1|.
 EE_HOT double rolling_radius(double lever_m) { return lever_m; }
-
-// Dashpot coefficient c_n = 2 eta sqrt(m* k_n) (Eq. 3.10).
-inline double dashpot_coefficient(double eta, double m_eff, double kn) {
-  return 2.0 * eta * std::sqrt(m_eff * kn);
-}
 
 // ---- normal slot (Eq. 3.6, 3.10) -----------------------------------------------------
 

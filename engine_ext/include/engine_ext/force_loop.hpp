@@ -68,7 +68,4 @@ KernelIsa kernel_isa_of(const std::string& kernel_isa);
 const char* kernel_isa_name(KernelIsa isa);
 std::vector<std::string> kernel_isas_available();  // on this CPU, slowest first
 
-// (Re)sets the cached k_n, c_n of every pair from mix_pair (after a rebuild or a change of material).
-void mix_pairs(PairList& pairs, const Particles& P, const Material& mat, double eta);
-
 }  // namespace ee

@@ -3,10 +3,31 @@
 // a particle pair, one for a particle and a wall. Geometry and history are not used here:
 // the contact kernel takes these constants as given.
 #pragma once
+#include <cmath>
+
 #include "contact_law.hpp"
+#include "neighbor_search.hpp"
 #include "scene.hpp"
 
 namespace ee {
+
+// ---- the formulas (thesis Eq. 3.7-3.11) ---------------------------------------------------
+
+// Stiffness of one body: k = E * L with L the particle diameter (Eq. 3.8, 3.9).
+inline double body_stiffness(double young_Pa, double diameter_m) { return young_Pa * diameter_m; }
+
+// Series springs (Eq. 3.7).
+inline double series_stiffness(double k1, double k2) { return k1 * k2 / (k1 + k2); }
+
+// Effective mass (Eq. 3.11); a wall is passed as m2 = +inf.
+inline double effective_mass(double m1, double m2) {
+  return std::isinf(m2) ? m1 : m1 * m2 / (m1 + m2);
+}
+
+// Dashpot coefficient c_n = 2 eta sqrt(m* k_n) (Eq. 3.10).
+inline double dashpot_coefficient(double eta, double m_eff, double kn) {
+  return 2.0 * eta * std::sqrt(m_eff * kn);
+}
 
 // Constants of one contact, as the kernel uses them.
 struct ContactConstants {
@@ -63,5 +84,8 @@ inline ContactConstants mix_wall(const Material& m, double eta, double radius_m,
   c.no_roll = no_roll;
   return c;
 }
+
+// (Re)sets the cached k_n, c_n of every pair from mix_pair (after a rebuild or a change of material).
+void mix_pairs(PairList& pairs, const Particles& P, const Material& mat, double eta);
 
 }  // namespace ee

@@ -16,7 +16,7 @@ struct PairList {
   // Identity and image: the pair is i and the image of j shifted by H * image.
   std::vector<int> i, j;
   std::vector<Image> image;
-  // Per-pair constants cached from mix_pair (force_loop.hpp: mix_pairs): k_n (N/m), c_n (N s/m).
+  // Per-pair constants cached from mix_pair (mixing.hpp: mix_pairs): k_n (N/m), c_n (N s/m).
   std::vector<double> kn, cn;
   std::vector<ContactHistory> history;
   // Force on i of each pair at the last evaluation (zero while it does not touch): the energy
