@@ -102,6 +102,29 @@ inline Vec3 carry_into_frame(const Vec3& v, const Vec3& n_old, const Vec3& n_new
 
 // ---- tangential slot (Eq. 3.13-3.16) -------------------------------------------------
 
+// ---- the capped spring (sliding, Eq. 3.15-3.16; rolling, Eq. 3.21) -------------------
+
+// An incremental linear spring whose trial value is capped to the magnitude `cap` in the lanes
+// `over` (the slot decides where: sliding with its static/dynamic hysteresis, rolling at its
+// limit). Dissipation 0.5 (V_old + V_new).(V_trial - V_new)/k is the trapezoidal work of the
+// applied loads over the step minus the change in stored energy, the rule the leapfrog uses
+// for kinetic energy, so the energy balance closes.
+template <class R> struct CappedSpring {
+  V3<R> value;              // the spring's new value (force or moment), also the stored one
+  R dissipated_J;
+};
+template <class R>
+EE_HOT CappedSpring<R> capped_spring(const V3<R>& carried, const V3<R>& trial, R trial2, R k, R cap, MaskOf<R> over) {
+  CappedSpring<R> out{trial, splat(0.0, R())};
+  if (any(over)) {  // the cap only where some lane is over
+    const R mag = lane_sqrt(trial2);
+    const V3<R> capped = select(mag > splat(0.0, R()), trial * (cap / mag), zero3<R>());
+    out.value = select(over, capped, trial);
+    out.dissipated_J = select(over, 0.5 * dot(carried + capped, trial - capped) / k, out.dissipated_J);
+  }
+  return out;
+}
+
 template <class R> struct TangentialResult {
   V3<R> force;              // capped F_t on body 1, N; also the new stored value
   MaskOf<R> sliding;
@@ -110,10 +133,8 @@ template <class R> struct TangentialResult {
 
 // carried: previous F_t carried into the current frame. slip_increment: displacement of
 // body 1's contact point relative to body 2's, in the tangent plane, this step.
-// Sliding starts when |F_t,e| exceeds mu_s F_n and stops when it falls below mu_d F_n.
-// Dissipation 0.5 (F_old + F_new).(F_trial - F_new)/k_t is the trapezoidal work of the
-// applied forces over the step minus the change in stored energy, which is the same
-// rule the leapfrog uses for kinetic energy, so the energy balance closes.
+// Sliding starts when |F_t,e| exceeds mu_s F_n and stops when it falls below mu_d F_n; the
+// sliding force is capped at mu_d F_n (capped_spring).
 template <class R>
 EE_HOT TangentialResult<R> tangential_force(const V3<R>& carried, const V3<R>& slip_increment, R kt, double mu_static,
                                             double mu_dynamic, R fn, MaskOf<R> was_sliding) {
@@ -121,14 +142,8 @@ EE_HOT TangentialResult<R> tangential_force(const V3<R>& carried, const V3<R>& s
   const R trial2 = squared_norm(trial);
   const R limit_s = mu_static * fn, limit_d = mu_dynamic * fn;
   const MaskOf<R> sliding = select(was_sliding, trial2 >= limit_d * limit_d, trial2 > limit_s * limit_s);
-  TangentialResult<R> out{trial, sliding, splat(0.0, R())};
-  if (any(sliding)) {  // the cap only where some lane slides
-    const R mag = lane_sqrt(trial2);
-    const V3<R> capped = select(mag > splat(0.0, R()), trial * (limit_d / mag), zero3<R>());
-    out.force = select(sliding, capped, trial);
-    out.dissipated_J = select(sliding, 0.5 * dot(carried + capped, trial - capped) / kt, out.dissipated_J);
-  }
-  return out;
+  const CappedSpring<R> c = capped_spring(carried, trial, trial2, kt, limit_d, sliding);
+  return TangentialResult<R>{c.value, sliding, c.dissipated_J};
 }
 
 // The same for one contact in Eigen's vectors (the Python bindings and the unit tests).
@@ -158,14 +173,8 @@ EE_HOT RollingResult<R> rolling_moment(const V3<R>& carried, const V3<R>& rel_ro
   const V3<R> trial = carried - kr * rel_rotation;
   const R trial2 = squared_norm(trial);
   const MaskOf<R> at_limit = lane_not(trial2 <= limit_Nm * limit_Nm);
-  RollingResult<R> out{trial, at_limit, splat(0.0, R())};
-  if (any(at_limit)) {
-    const R mag = lane_sqrt(trial2);
-    const V3<R> capped = trial * (limit_Nm / mag);
-    out.moment = select(at_limit, capped, trial);
-    out.dissipated_J = select(at_limit, 0.5 * dot(carried + capped, trial - capped) / kr, out.dissipated_J);
-  }
-  return out;
+  const CappedSpring<R> c = capped_spring(carried, trial, trial2, kr, limit_Nm, at_limit);
+  return RollingResult<R>{c.value, at_limit, c.dissipated_J};
 }
 
 struct RollingOutcome {
