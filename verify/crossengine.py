@@ -51,21 +51,21 @@ def _packing(kind, seed=7, v_scale=1e-3, w_scale=1.0):
     return pk, info
 
 
-def _engine_sim(pk, dt, perturb=0.0, seed=11, mu_r=MU_R, twisting=True):
+def _engine_sim(pk, dt, perturb=0.0, seed=11, mu_r=MU_R, twisting=True, mu=MU):
     e = ec.ee()
     x = np.array(pk["positions_m"])
     if perturb:
         x = x * (1.0 + perturb * np.random.default_rng(seed).uniform(-1, 1, x.shape))
     sim = e.simulation(x, pk["radii_m"], pk["cell_H_m"],
-                       material=ec.material(restitution=1.0, mu=MU, mu_rolling=mu_r, r_k=R_K),
+                       material=ec.material(restitution=1.0, mu=mu, mu_rolling=mu_r, r_k=R_K),
                        options=ec.options(rolling=True, twisting=twisting), dt_s=-1.0 if dt is None else dt)
     sim.velocities_m_per_s = pk["velocities_m_per_s"]
     sim.spins_rad_per_s = pk["spins_rad_per_s"]
     return sim
 
 
-def _yade_params(dt, mu_r=MU_R, twisting=True):
-    return {"young": ec.E_PA, "poisson": R_K, "density": ec.RHO, "mu": MU, "mu_r": mu_r,
+def _yade_params(dt, mu_r=MU_R, twisting=True, mu=MU):
+    return {"young": ec.E_PA, "poisson": R_K, "density": ec.RHO, "mu": mu, "mu_r": mu_r,
             "twist": "split" if twisting else "none", "dt": dt, "damping": 0.0}
 
 
@@ -134,7 +134,9 @@ def first_step(kind="quick", tmpdir=None):
 
 
 def shear_cycle(kind="quick", gamma0=0.005, steps_per_cycle=20000, records=100, tmpdir=None, mu_r=MU_R,
-                twisting=True, n_cycles=1.0):
+                twisting=True, n_cycles=1.0, mu=MU, yade_extra=None):
+    """yade_extra: further YADE-side parameters (studies/interop/yade_reference.py DEFAULTS),
+    e.g. {"affine_spin": False} (verify/crossengine_trace.py)."""
     from .yade_crossengine import yade_shear_cycle
     e = ec.ee()
     pk, info = _packing(kind, v_scale=0.0, w_scale=0.0)
@@ -144,14 +146,14 @@ def shear_cycle(kind="quick", gamma0=0.005, steps_per_cycle=20000, records=100, 
     td = tmpdir or tempfile.mkdtemp(prefix="veng_xe_")
     pkf = os.path.join(td, "packing.npz")
     np.savez(pkf, **pk)
-    params = dict(_yade_params(dt, mu_r, twisting), gamma0=gamma0, freq=f, ramp_cycles=0, n_cycles=n_cycles,
-                  output_every=every)
+    params = dict(_yade_params(dt, mu_r, twisting, mu), gamma0=gamma0, freq=f, ramp_cycles=0, n_cycles=n_cycles,
+                  output_every=every, **(yade_extra or {}))
     t0 = time.perf_counter()
     y = yade_shear_cycle(pkf, params=params)
     t_y = time.perf_counter() - t0
 
     def engine_run(perturb):
-        sim = _engine_sim(pk, dt, perturb=perturb, mu_r=mu_r, twisting=twisting)
+        sim = _engine_sim(pk, dt, perturb=perturb, mu_r=mu_r, twisting=twisting, mu=mu)
         sim.set_strain_path(e.strain_path(frequency_hz=f, ramp_cycles=0.0, gxy=gamma0))
         S, Z, it = [], [], []
         t1 = time.perf_counter()

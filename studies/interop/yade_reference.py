@@ -71,6 +71,9 @@ DEFAULTS = {
     "freq": 2.0,           # Hz
     "ramp_cycles": 0,      # 0: no ramp
     "flip": False,         # O.cell.flipFlippable
+    # switches of the cross-engine trace (studies/interop/yade_switches.py); defaults = YADE's own
+    "affine_spin": True,        # False: take YADE's affine spin off every angVel again
+    "rolling_radius": "radii",  # 'levers': engine_ext's R_r from the lever arms in kr, ktw, caps
 }
 
 MAKEPACK_DEFAULTS = {
@@ -232,9 +235,14 @@ def build_scene(pk, p):
             b.state.vel = w.Vector3(*[float(x) for x in vel[i]])
         if spin is not None:
             b.state.angVel = w.Vector3(*[float(x) for x in spin[i]])
+    levers = p.get("rolling_radius", "radii")
+    if levers not in ("radii", "levers"):
+        raise ValueError("rolling_radius must be 'radii' or 'levers'")
     O.engines = [
         w.ForceResetter(),
         w.InsertionSortCollider([w.Bo1_Sphere_Aabb()]),
+    ] + ([w.PyRunner(command="import builtins; builtins._yade_ref_levers()", iterPeriod=1, initRun=True,
+                     label="levers")] if levers == "levers" else []) + [
         w.InteractionLoop(
             [w.Ig2_Sphere_Sphere_ScGeom6D(avoidGranularRatcheting=bool(p.get("avoid_ratcheting", False)))],
             [w.Ip2_CohFrictMat_CohFrictMat_CohFrictPhys()],
@@ -244,6 +252,10 @@ def build_scene(pk, p):
         w.NewtonIntegrator(damping=float(p.get("damping", 0.0)), gravity=(0, 0, 0),
                            label="newton"),
     ]
+    if levers == "levers":
+        import builtins
+        from studies.interop.yade_switches import LeverRollingRadius
+        builtins._yade_ref_levers = LeverRollingRadius(float(p["mu_r"]), p.get("twist", "split") == "split")
     dt = p.get("dt")
     if dt is None or float(dt) <= 0:  # None or a non-positive value: thesis Eq. 3.23
         dt = thesis_dt(rad, float(p["density"]), float(p["young"]), float(p["dt_N"]))
@@ -267,6 +279,8 @@ class CyclicShear:
         self.ramp = float(p.get("ramp_cycles", 0) or 0)
         self.recorder = recorder
         self.record_every = int(record_every)
+        self.affine_spin = bool(p.get("affine_spin", True))
+        self.L10_prev = 0.0  # build_scene starts from velGrad = 0 (NewtonIntegrator's prevVelGrad too)
 
     def __call__(self):
         yade, w, utils = _y()
@@ -278,6 +292,10 @@ class CyclicShear:
         t0 = n * dt
         dg = gamma_of_t(t0 + dt, self.g0, self.f, self.ramp) - gamma_of_t(t0, self.g0, self.f, self.ramp)
         O.cell.velGrad = w.Matrix3(0, 0, 0, dg / dt, 0, 0, 0, 0, 0)
+        if not self.affine_spin:
+            from studies.interop.yade_switches import remove_affine_spin
+            remove_affine_spin(dg / dt - self.L10_prev)
+        self.L10_prev = dg / dt
 
 
 def install_shear(prog):
