@@ -221,16 +221,13 @@ steps), so any difference is amplified chaotically. Volume change over the cycle
   the first-step table); the larger part goes with the twisting moment, which YADE stiffens and
   caps separately from the bending moment ('split': each at μ_r R/2 F_n) while the thesis law
   caps the vector sum of both.
-* *Cell update order*: with the cell sheared the difference appears from the first records even
+* *Affine spin*: with the cell sheared the difference appears from the first records even
   without rolling resistance ({d['shear, no rolling resistance']['diff_after_first_record']:.1e} after {spc // (30 if quick else 200)} steps), while the
-  perturbed engine is still identical to itself: it is systematic, not chaos. It scales with the
-  imposed strain (at γ₀ = 10⁻⁹ both engines respond alike to 0.3 % of the response). YADE
-  updates the cell by forward Euler at the start of each step and moves the particles' affine
-  part through their velocities (NewtonIntegrator homoDeform), engine_ext maps positions and cell
-  together with the exact step map after the forces; the two schedules place the affine
-  increment of a step differently, and the difference is then amplified by the packing (the run
-  without rolling resistance is the least stable one). This part was measured, not derived to
-  the last digit.
+  perturbed engine is still identical to itself: it is systematic, not chaos. YADE's
+  NewtonIntegrator adds the spin of every change of velGrad (γ̇/2 about z) to every particle's
+  angVel; engine_ext's spins come from torques only. With that spin taken off in YADE the two
+  agree to the floor, and the cell and affine-velocity schedules turn out to be the same (part
+  `trace`, verify/crossengine_trace.py, which traces the cycle's difference to the twisting cap).
 """
     return {"figures": figs, "markdown": md, "assertions": asserts, "plots": {"cycle": lambda: _plot_cycle(cyc)}}
 

@@ -40,7 +40,7 @@ EXPECTED_PARTS = {
     "inertial": ("theory",),
     "isostatic": ("theory",),
     "wavepaths": ("theory",),
-    "crossengine": ("main",),
+    "crossengine": ("main", "trace"),
     "crosslammps": ("main", "cycle", "path"),
     "hardcases": ("main",),
     "speed": ("main",),
@@ -50,7 +50,8 @@ EXPECTED_PARTS = {
 THEORY_MODULES = ("verify.restitution_theory", "verify.timestep_theory", "verify.inertial",
                   "verify.isostatic", "verify.wavepaths_check")
 # Modules written by others (engine side).  Import failures are recorded, not raised.
-OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls", "verify.crosslammps", "verify.crosslammps_path"]
+OPTIONAL_MODULES = ["verify.engine_checks", "verify.walls", "verify.crosslammps", "verify.crosslammps_path",
+                    "verify.crossengine_trace"]
 
 _REGISTRY: dict = {}          # name -> {part: {"fn", "description", "module"}}
 _UNAVAILABLE: dict = {}       # module name -> reason
