@@ -10,9 +10,9 @@ add_library(engine_ext_core STATIC
   src/cell_kinematics.cpp
   src/scene.cpp
   src/neighbor_search.cpp
-  src/force_loop.cpp
+  src/pair_loop.cpp
   src/mixing.cpp
-  src/pair_lanes.cpp
+  src/pair_loop_lanes.cpp
   src/integrator.cpp
   src/controllers.cpp
   src/timestep.cpp

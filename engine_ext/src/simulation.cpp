@@ -298,7 +298,7 @@ inline void lap(Clock::time_point& t, double& acc) {
 void Simulation::step() {
   Clock::time_point t = Clock::now();
   // One thread, slots in id order: the pair loop adds each pair to its particles as it goes, in
-  // the gather's order (bitwise the same; force_loop.hpp, ForceSink), which saves the gather's
+  // the gather's order (bitwise the same; pair_loop.hpp, ForceSink), which saves the gather's
   // second pass over the per-pair results. Threads, or reordered slots (whose sums go by partner
   // id, not pair order), write the results and the gather sums them. So do large scenes: there
   // the scattered adds to particle j cost the pair loop more than the gather took (64,000

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "engine_ext/force_loop.hpp"
+#include "engine_ext/pair_loop.hpp"
 #include "engine_ext/neighbor_search.hpp"
 #include "engine_ext/restitution.hpp"
 #include "engine_ext/simulation.hpp"

@@ -1,7 +1,7 @@
 // Lanes: the scalar types the contact kernel is written in. The kernel (contact_kernel.hpp) and
 // the law's slot functions (contact_law.hpp) are templates over one real type R:
 //  - R = double: one contact at a time (walls, kernel_isa sse2, the Python bindings);
-//  - R = Pack4: four contacts side by side, one per lane (the pair loop, force_loop.cpp).
+//  - R = Pack4: four contacts side by side, one per lane (the pair loop, pair_loop.cpp).
 // Every operation on a Pack4 is the same IEEE operation on each lane as on a double (no fused
 // multiply-add, no reassociation, the same order of terms), so a contact's forces are bitwise
 // the same whichever way it is evaluated. Branches become selects: both sides are computed and

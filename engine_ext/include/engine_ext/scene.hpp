@@ -49,7 +49,7 @@ struct Options {
   bool refuse_unstable_damping = true;
   // Instruction set of the pair loop: "auto" (the fastest this CPU runs), "sse2" (any x86-64:
   // one contact at a time), "avx2" (four contacts per lane group), "avx512" (eight). All give
-  // bitwise the same motion (force_loop.hpp: KernelIsa).
+  // bitwise the same motion (pair_loop.hpp: KernelIsa).
   std::string kernel_isa = "auto";
 };
 

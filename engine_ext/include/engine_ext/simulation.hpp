@@ -8,7 +8,7 @@
 
 #include "cell_kinematics.hpp"
 #include "controllers.hpp"
-#include "force_loop.hpp"
+#include "pair_loop.hpp"
 #include "integrator.hpp"
 #include "neighbor_search.hpp"
 #include "scene.hpp"

@@ -1,18 +1,18 @@
 // What the two pair loops share (private to engine_ext/src): the one-contact loop of
-// force_loop.cpp and the lane loop of pair_lanes.cpp build a pair's geometry, close a pair that
+// pair_loop.cpp and the lane loop of pair_loop_lanes.cpp build a pair's geometry, close a pair that
 // stopped touching, and add a touching pair's stress in the same way, so both give the same bits.
 #pragma once
 #include <algorithm>
 #include <cmath>
 
 #include "engine_ext/contact_kernel.hpp"
-#include "engine_ext/force_loop.hpp"
+#include "engine_ext/pair_loop.hpp"
 #include "engine_ext/mixing.hpp"
 
 namespace ee::pair_loop {
 
 // How far ahead the pair loops fetch particle j's data, in pairs, and from which list size on
-// (the gather's look-ahead: force_loop.cpp). Measured on the bench case: 1.12x at 16,000
+// (the gather's look-ahead: pair_loop.cpp). Measured on the bench case: 1.12x at 16,000
 // particles (66k pairs) and 1.22x at 64,000, nothing at 8000 (33k pairs), 0.97x at 2000, where
 // everything is in cache already (docs/performance_history.md, "Prefetching").
 constexpr long kPairAhead = 8;
@@ -169,7 +169,7 @@ inline void add_pair_sums(StepSums& sums, const Vec3& force1, const Vec3& l, dou
 }
 
 // The lane loop for one chunk of pairs [begin, end), in the instruction set `isa` (avx2: four
-// lanes, avx512: eight; pair_lanes.cpp). Not for KernelIsa::sse2.
+// lanes, avx512: eight; pair_loop_lanes.cpp). Not for KernelIsa::sse2.
 template <bool ROLLING, bool TWIST, bool ENERGY>
 void lane_chunk(KernelIsa isa, const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
                 double dt, double max_overlap_ratio, long begin, long end, StepSums& sums, ForceSink sink);

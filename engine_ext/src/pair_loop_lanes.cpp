@@ -1,12 +1,12 @@
 // The pair loop in lanes: a chunk's touching pairs are staged as structure-of-arrays and
 // evaluated by the one contact kernel four (AVX2) or eight (AVX-512) at a time, each lane
-// bitwise what the one-contact loop of force_loop.cpp computes (lanes.hpp). With the energy
+// bitwise what the one-contact loop of pair_loop.cpp computes (lanes.hpp). With the energy
 // bookkeeping on, each contact's energy terms come out of its lane and are summed in pair order,
 // the closing terms of contacts that opened included, so the sums are those of the one-contact
 // loop to the bit. Also: which instruction set a run uses (kernel_isa).
 #include <string>
 
-#include "pair_loop.hpp"
+#include "pair_loop_common.hpp"
 
 namespace ee {
 namespace pair_loop {

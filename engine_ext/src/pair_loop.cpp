@@ -1,10 +1,10 @@
-#include "engine_ext/force_loop.hpp"
+#include "engine_ext/pair_loop.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-#include "pair_loop.hpp"
+#include "pair_loop_common.hpp"
 
 namespace ee {
 
@@ -29,7 +29,7 @@ using namespace pair_loop;
 constexpr long kChunk = 256;
 
 // How far ahead the gather fetches results, in entries (about eight particles), from the same
-// list size on as the pair loops (pair_loop.hpp): the gather went from 3.7 to 1.9 ms per step at
+// list size on as the pair loops (pair_loop_common.hpp): the gather went from 3.7 to 1.9 ms per step at
 // 64,000 particles (docs/performance_history.md, "Prefetching").
 constexpr int kGatherAhead = 64;
 
@@ -81,7 +81,7 @@ StepSums pair_forces(const Particles& P, PairList& pairs, const PeriodicCell& ce
   for (long c = 0; c < chunks; ++c) {
     StepSums local;  // accumulated in the thread's own memory: no false sharing
     const long begin = c * kChunk, end = std::min(m, (c + 1) * kChunk);
-    if (isa != KernelIsa::sse2)  // energy on too: its sums keep the pair order (pair_lanes.cpp)
+    if (isa != KernelIsa::sse2)  // energy on too: its sums keep the pair order (pair_loop_lanes.cpp)
       lane_chunk<ROLLING, TWIST, ENERGY>(isa, P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local, sink);
     else
       pair_chunk<ROLLING, TWIST, ENERGY>(P, pairs, cell, mat, dt, max_overlap_ratio, begin, end, local, sink);
