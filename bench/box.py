@@ -95,7 +95,7 @@ def contacts_per_particle(runs):
 
 
 def measure(steps=1500, repeat=3, path="Rayleigh_RSN0", quiet=False):
-    from bench.__main__ import specimen, tiled
+    from bench.common import specimen, tiled
     from studies.campaign1.config import CAMPAIGN as C
     xb, edges, source = reference_box_state()
     Hb = np.diag(edges)
@@ -154,7 +154,7 @@ def main(argv=None):
         raise SystemExit(str(exc))
     OUT.mkdir(parents=True, exist_ok=True)
     (OUT / "box.json").write_text(json.dumps(out, indent=2))
-    from bench.__main__ import machine
+    from bench.common import machine
     from bench.results import box_lines
     m = machine()
     head = ["# The thesis's box in the bench", "",
