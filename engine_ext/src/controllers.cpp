@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "engine_ext/walls.hpp"
+
 namespace ee {
 
 std::string to_string(StopReason r) {
@@ -124,6 +126,61 @@ void StrainWorkAccumulator::add_step(const Mat3& step_map, const Mat3& stress_Pa
   last_increment = d_eps;
   last_stress_Pa = stress_Pa;
   has_last = true;
+}
+
+// ---- wall controllers ---------------------------------------------------------------
+
+void WallServo::validate() const {
+  require(std::isfinite(target_Pa) && target_Pa > 0, "target_Pa", target_Pa,
+          "(0, inf): a compression-positive normal stress");
+  require(std::isfinite(max_speed_m_per_s) && max_speed_m_per_s > 0, "max_speed_m_per_s", max_speed_m_per_s,
+          "(0, inf)");
+  require(std::isfinite(relaxation_steps) && relaxation_steps >= 10, "relaxation_steps", relaxation_steps,
+          "[10, inf)");
+  require(stress_tolerance > 0 && stress_tolerance < 1, "stress_tolerance", stress_tolerance, "(0, 1)");
+  require(hold_steps >= 1, "hold_steps", static_cast<double>(hold_steps), "[1, inf)");
+}
+
+double WallProgram::displacement_m(double t) const {
+  const double tau = t - start_time_s;
+  const double cycles = tau * frequency_hz;
+  const double ramp = ramp_cycles > 0 ? std::clamp(cycles / ramp_cycles, 0.0, 1.0) : 1.0;
+  return rate_m_per_s * tau + amplitude_m * ramp * std::sin(2.0 * M_PI * frequency_hz * tau + phase_rad);
+}
+
+bool wall_control_step(WallState& ws, double time_s, double dt_s, double unbalanced) {
+  Wall& w = ws.wall;
+  if (w.shape == WallShape::cell_face) return false;
+  if (auto* c = std::get_if<WallVelocity>(&ws.control)) {
+    w.velocity_m_per_s = c->velocity_m_per_s;
+  } else if (std::holds_alternative<WallHold>(ws.control)) {
+    w.velocity_m_per_s.setZero();
+  } else if (auto* c = std::get_if<WallProgram>(&ws.control)) {
+    w.velocity_m_per_s = (c->displacement_m(time_s + dt_s) - c->displacement_m(time_s)) / dt_s * c->direction;
+  } else if (auto* c = std::get_if<WallServo>(&ws.control)) {
+    const double A = ws.area_m2;
+    const double sigma = A > 0 ? ws.normal_force_N / A : 0.0;
+    const double wanted = ws.stiffness_N_per_m > 0
+                              ? (c->target_Pa - sigma) * A / (ws.stiffness_N_per_m * dt_s * c->relaxation_steps)
+                              : (sigma < c->target_Pa ? 1.0 : -1.0) * c->max_speed_m_per_s;
+    const double speed = std::clamp(wanted, -c->max_speed_m_per_s, c->max_speed_m_per_s);
+    w.velocity_m_per_s = speed * w.normal;  // along the normal: into the particles while under target
+    const bool inside = std::abs(c->target_Pa - sigma) < c->stress_tolerance * c->target_Pa && unbalanced >= 0 &&
+                        unbalanced < c->unbalanced_tolerance;
+    c->steps_inside = inside ? c->steps_inside + 1 : (unbalanced < 0 ? c->steps_inside : 0);
+    return c->steps_inside >= c->hold_steps;
+  }
+  return false;
+}
+
+void advance_wall(WallState& ws, double time_s, double dt_s) {
+  Wall& w = ws.wall;
+  if (w.shape == WallShape::cell_face) return;
+  ws.point_prev_m = w.point_m;
+  if (const auto* c = std::get_if<WallProgram>(&ws.control))
+    w.point_m = c->origin_m + c->displacement_m(time_s + dt_s) * c->direction;  // exact, not summed
+  else
+    w.point_m += dt_s * w.velocity_m_per_s;
 }
 
 }  // namespace ee

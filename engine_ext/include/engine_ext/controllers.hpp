@@ -1,5 +1,5 @@
 // Cell controllers (model.md section 5): prescribed strain paths at constant volume, and
-// stress servos for consolidation. Each is a plain struct; the simulation holds one in a
+// stress servos for consolidation; and the wall controllers (velocity, hold, program, servo). Each is a plain struct; the simulation holds one in a
 // std::variant and asks it, once per step, for the next step map of the cell.
 #pragma once
 #include <limits>
@@ -104,5 +104,39 @@ struct StrainWorkAccumulator {
 // Equivalent-strain increment of Eq. 4.18 for one compression-positive strain increment
 // (tensor shear components; engineering gamma = 2 eps_ij).
 double equivalent_strain_increment(const Mat3& d_eps);
+
+// ---- wall controllers ---------------------------------------------------------------
+
+// Wall controllers. A cell_face wall has none: it follows the cell's controller.
+struct WallVelocity { Vec3 velocity_m_per_s = Vec3::Zero(); };  // constant velocity (also tangential drive)
+struct WallHold {};  // stays put; two held walls keep their gap (constant volume) while another one shears
+// Displacement program along `direction` from `origin_m` at start_time_s:
+//   u(tau) = rate tau + amplitude ramp(tau) sin(2 pi f tau + phase); the position is exact (not summed).
+struct WallProgram {
+  Vec3 direction = Vec3::UnitX();
+  double rate_m_per_s = 0.0, amplitude_m = 0.0, frequency_hz = 1.0, phase_rad = 0.0, ramp_cycles = 0.0;
+  double start_time_s = -1.0;  // < 0: the time the program is set
+  Vec3 origin_m = Vec3::Zero();
+  double displacement_m(double t) const;
+};
+// Moves along its normal towards a compression-positive normal stress target (sigma_n = F_n / A),
+// at (target - sigma) A / (K dt relaxation_steps) with K the summed k_n of its contacts (an upper
+// bound of the packing's stiffness, so the servo is stable), capped at max_speed_m_per_s.
+struct WallServo {
+  double target_Pa = 1e5, max_speed_m_per_s = 0.01, relaxation_steps = 2000.0;
+  double stress_tolerance = 1e-3, unbalanced_tolerance = 0.01;
+  long hold_steps = 200, steps_inside = 0;  // converged after hold_steps steps inside both tolerances
+  void validate() const;
+};
+using WallControl = std::variant<WallVelocity, WallHold, WallProgram, WallServo>;
+
+struct WallState;  // walls.hpp
+
+// Controller step: sets the wall's velocity for the coming step (servo from its measured
+// stress). Returns true when a servo has converged. unbalanced < 0: not measured this step.
+bool wall_control_step(WallState& w, double time_s, double dt_s, double unbalanced);
+
+// Moves a plane or cylinder wall over the step just integrated.
+void advance_wall(WallState& w, double time_s, double dt_s);
 
 }  // namespace ee

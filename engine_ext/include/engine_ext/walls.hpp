@@ -11,6 +11,8 @@
 #include <variant>
 #include <vector>
 
+#include "controllers.hpp"
+
 #include "cell_kinematics.hpp"
 #include "contact_kernel.hpp"
 #include "scene.hpp"
@@ -34,28 +36,8 @@ struct Wall {
   void validate(const std::string& name) const;
 };
 
-// Wall controllers. A cell_face wall has none: it follows the cell's controller.
-struct WallVelocity { Vec3 velocity_m_per_s = Vec3::Zero(); };  // constant velocity (also tangential drive)
-struct WallHold {};  // stays put; two held walls keep their gap (constant volume) while another one shears
-// Displacement program along `direction` from `origin_m` at start_time_s:
-//   u(tau) = rate tau + amplitude ramp(tau) sin(2 pi f tau + phase); the position is exact (not summed).
-struct WallProgram {
-  Vec3 direction = Vec3::UnitX();
-  double rate_m_per_s = 0.0, amplitude_m = 0.0, frequency_hz = 1.0, phase_rad = 0.0, ramp_cycles = 0.0;
-  double start_time_s = -1.0;  // < 0: the time the program is set
-  Vec3 origin_m = Vec3::Zero();
-  double displacement_m(double t) const;
-};
-// Moves along its normal towards a compression-positive normal stress target (sigma_n = F_n / A),
-// at (target - sigma) A / (K dt relaxation_steps) with K the summed k_n of its contacts (an upper
-// bound of the packing's stiffness, so the servo is stable), capped at max_speed_m_per_s.
-struct WallServo {
-  double target_Pa = 1e5, max_speed_m_per_s = 0.01, relaxation_steps = 2000.0;
-  double stress_tolerance = 1e-3, unbalanced_tolerance = 0.01;
-  long hold_steps = 200, steps_inside = 0;  // converged after hold_steps steps inside both tolerances
-  void validate() const;
-};
-using WallControl = std::variant<WallVelocity, WallHold, WallProgram, WallServo>;
+// Wall controllers (WallVelocity, WallHold, WallProgram, WallServo): controllers.hpp, beside the
+// cell's.
 
 struct WallState {
   Wall wall;                        // geometry now and velocity of the coming step
@@ -124,11 +106,5 @@ double wall_drift_since_build_m(const WallState& w, const Mat3& H, const Mat3& H
 // section of a cell periodic along two axes; <= 0 if neither.
 double wall_area_m2(const Wall& w, const PeriodicCell& cell);
 
-// Controller step: sets the wall's velocity for the coming step (servo from its measured
-// stress). Returns true when a servo has converged. unbalanced < 0: not measured this step.
-bool wall_control_step(WallState& w, double time_s, double dt_s, double unbalanced);
-
-// Moves a plane or cylinder wall over the step just integrated.
-void advance_wall(WallState& w, double time_s, double dt_s);
 
 }  // namespace ee
