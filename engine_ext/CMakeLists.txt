@@ -30,7 +30,8 @@ target_compile_options(engine_ext_core PUBLIC -Wno-psabi)
 
 # Python module, laid out with the pure-Python package in build/python/engine_ext.
 # NO_EXTRAS: keep symbols (no strip) so perf and callgrind can attribute time.
-pybind11_add_module(_core NO_EXTRAS python/bindings.cpp)
+pybind11_add_module(_core NO_EXTRAS python/bindings.cpp python/bindings_arrays.cpp python/bindings_scene.cpp
+                    python/bindings_simulation.cpp)
 target_link_libraries(_core PRIVATE engine_ext_core)
 set(EE_PY_DIR ${CMAKE_BINARY_DIR}/python/engine_ext)
 set_target_properties(_core PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${EE_PY_DIR})
