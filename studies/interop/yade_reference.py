@@ -71,8 +71,7 @@ DEFAULTS = {
     "freq": 2.0,           # Hz
     "ramp_cycles": 0,      # 0: no ramp
     "flip": False,         # O.cell.flipFlippable
-    # switches of the cross-engine trace (studies/interop/yade_switches.py); defaults = YADE's own
-    "affine_spin": True,        # False: take YADE's affine spin off every angVel again
+    "affine_spin": True,        # trace switches (yade_switches.py; defaults YADE's own). False: no affine spin
     "rolling_radius": "radii",  # 'levers': engine_ext's R_r from the lever arms in kr, ktw, caps
 }
 
@@ -237,7 +236,7 @@ def build_scene(pk, p):
             b.state.angVel = w.Vector3(*[float(x) for x in spin[i]])
     levers = p.get("rolling_radius", "radii")
     if levers not in ("radii", "levers"):
-        raise ValueError("rolling_radius must be 'radii' or 'levers'")
+        raise ValueError(f"rolling_radius = {levers!r}: allowed 'radii' or 'levers'")
     O.engines = [
         w.ForceResetter(),
         w.InsertionSortCollider([w.Bo1_Sphere_Aabb()]),
@@ -252,10 +251,9 @@ def build_scene(pk, p):
         w.NewtonIntegrator(damping=float(p.get("damping", 0.0)), gravity=(0, 0, 0),
                            label="newton"),
     ]
-    if levers == "levers":
-        import builtins
-        from studies.interop.yade_switches import LeverRollingRadius
-        builtins._yade_ref_levers = LeverRollingRadius(float(p["mu_r"]), p.get("twist", "split") == "split")
+    if levers == "levers":  # the PyRunner above calls it by this name
+        from studies.interop.yade_switches import install_lever_radius
+        install_lever_radius(float(p["mu_r"]), p.get("twist", "split") == "split")
     dt = p.get("dt")
     if dt is None or float(dt) <= 0:  # None or a non-positive value: thesis Eq. 3.23
         dt = thesis_dt(rad, float(p["density"]), float(p["young"]), float(p["dt_N"]))
@@ -279,8 +277,8 @@ class CyclicShear:
         self.ramp = float(p.get("ramp_cycles", 0) or 0)
         self.recorder = recorder
         self.record_every = int(record_every)
-        self.affine_spin = bool(p.get("affine_spin", True))
-        self.L10_prev = 0.0  # build_scene starts from velGrad = 0 (NewtonIntegrator's prevVelGrad too)
+        # build_scene starts from velGrad = 0 (NewtonIntegrator's prevVelGrad too)
+        self.affine_spin, self.L10_prev = bool(p.get("affine_spin", True)), 0.0
 
     def __call__(self):
         yade, w, utils = _y()

@@ -58,3 +58,9 @@ class LeverRollingRadius:
             if self.twist:
                 ph.ktw = rr * rr * ph.ks
                 ph.maxTwistPl = self.mu_r * rr
+
+
+def install_lever_radius(mu_r, split):
+    """Makes the LeverRollingRadius the scene's PyRunner calls (builtins._yade_ref_levers)."""
+    import builtins
+    builtins._yade_ref_levers = LeverRollingRadius(mu_r, split)
