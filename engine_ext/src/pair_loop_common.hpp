@@ -112,31 +112,9 @@ inline void end_pair(const Particles& P, PairList& pairs, const Material& mat, c
   if (!pairs.torques.empty()) pairs.torques[p] = PairList::Torques();
 }
 
-// The walk both pair loops take over the pairs [begin, end), in order: a pair that does not
-// touch is closed (end_pair); a touching one goes to touch(p, i, j, l, ri, rj, d2), with l its
-// branch vector now and d2 = |l|^2.
-template <bool ROLLING, bool ENERGY, class Touch>
-EE_HOT void walk_pairs(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
-                       const Affine& aff, double dt, long begin, long end, StepSums& sums, Touch&& touch) {
-  const Mat3& H = cell.H();
-  const long n_pairs = static_cast<long>(pairs.size());
-  const bool prefetch = pairs.size() >= kPrefetchFromPairs;
-  for (long p = begin; p < end; ++p) {
-    if (prefetch) prefetch_ahead(P, pairs, p, n_pairs);
-    const int i = pairs.i[p], j = pairs.j[p];
-    const Vec3 l = branch_vector(P, pairs, H, p);
-    const double ri = P.radius_m[i], rj = P.radius_m[j];
-    const double d2 = l.squaredNorm();
-    if (d2 >= (ri + rj) * (ri + rj)) {  // not touching
-      end_pair<ROLLING, ENERGY>(P, pairs, mat, aff, dt, p, l, d2, sums);
-      continue;
-    }
-    touch(p, i, j, l, ri, rj, d2);
-  }
-}
-
-// The same walk, with the pairs that do not touch handed to close(p, l, d2) (the lane loop with
-// energy on keeps their closing terms in pair order).
+// The walk both pair loops take over the pairs [begin, end), in order: a touching pair goes to
+// touch(p, i, j, l, ri, rj, d2), with l its branch vector now and d2 = |l|^2; one that does not
+// touch to close(p, l, d2).
 template <bool ROLLING, class Touch, class Close>
 EE_HOT void walk_pairs_split(const Particles& P, const PairList& pairs, const PeriodicCell& cell, long begin, long end,
                              Touch&& touch, Close&& close) {
@@ -152,6 +130,16 @@ EE_HOT void walk_pairs_split(const Particles& P, const PairList& pairs, const Pe
     if (d2 >= (ri + rj) * (ri + rj)) close(p, l, d2);
     else touch(p, i, j, l, ri, rj, d2);
   }
+}
+
+// The walk with a pair that stopped touching closed at once, into sums (end_pair). The lane
+// loop with energy on closes them itself, to keep their terms in pair order.
+template <bool ROLLING, bool ENERGY, class Touch>
+EE_HOT void walk_pairs(const Particles& P, PairList& pairs, const PeriodicCell& cell, const Material& mat,
+                       const Affine& aff, double dt, long begin, long end, StepSums& sums, Touch&& touch) {
+  walk_pairs_split<ROLLING>(P, pairs, cell, begin, end, touch, [&](long p, const Vec3& l, double d2) EE_INLINE_LAMBDA {
+    end_pair<ROLLING, ENERGY>(P, pairs, mat, aff, dt, p, l, d2, sums);
+  });
 }
 
 // The stress and overlap watch of one touching pair, in pair order (the sums are order-exact).
