@@ -78,3 +78,14 @@ def test_rate_extrapolation_recovers_a_power_law():
     assert b == pytest.approx(0.4, rel=1e-9) and v == pytest.approx(0.01 * 0.01 ** 0.4, rel=1e-9)
     assert se < 1e-9
     assert SR.extrapolate(rates[:2], [1.0, 2.0])[1] is None
+
+
+def test_a_run_at_the_thesis_rate_tests_the_extrapolation_and_does_not_join_it():
+    from studies.campaign3 import state_report as SR
+    rates = [0.5, 5e-2, 5e-3]
+    values = [0.01 * (r / 5e-2) ** -0.2 for r in rates]
+    ex, measured = SR.fit_and_measured(list(zip(rates, values)) + [(5e-4, 0.123)])
+    assert measured == 0.123
+    assert ex["rates_per_s"] == rates
+    assert ex["value"] == pytest.approx(0.01 * (5e-4 / 5e-2) ** -0.2, rel=1e-9)   # the faster three's line
+    assert SR.fit_and_measured([(5e-2, 0.01), (5e-4, 0.02)]) == (None, 0.02)       # one faster rate: no line

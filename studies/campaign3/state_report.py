@@ -5,7 +5,8 @@ writes) the runs made on the chosen files, under the keys the issue names:
 - `campaign3[label]`: `liquefaction_cycle`, `sigma_v_end_of_cycle_kPa[]` (beside the thesis's
   table 6.1), `Zm_at_liquefaction`, and `delta_e_liquefied_extrapolated` (the liquefied branch's
   liquefied Delta e at several rates, fitted as log Delta e against log rate and extrapolated to
-  the thesis's 5e-4 1/s, with the fit's standard error; None below two rates);
+  the thesis's 5e-4 1/s, with the fit's standard error, from the rates faster than it; None
+  below two), and `delta_e_liquefied_at_thesis_rate` (the branch run at 5e-4 1/s itself, if any);
 - `campaign2["<A> %"]` for each cyclic amplitude, and `campaign2["monotonic"]`: `liquefied`,
   `cycles_to_liquefaction` and `fluid_like_after_reversal` (the median strain, after each strain
   reversal, over which p' of the cube stays below 1 kPa; fluid-like when it is at least 1 %).
@@ -97,6 +98,19 @@ def extrapolate(rates, values, to_rate=C3.THESIS_RATE_PER_S):
     return 10 ** y0, se, float(coef[1])
 
 
+def fit_and_measured(rate_values, to_rate=C3.THESIS_RATE_PER_S):
+    """(the extrapolation to to_rate from the faster rates only, or None below two; the value
+    measured at to_rate itself, or None): a run at the thesis's rate tests the line, it does
+    not join it."""
+    at = [v for r, v in rate_values if abs(r / to_rate - 1) < 1e-9]
+    faster = [(r, v) for r, v in rate_values if r > to_rate * (1 + 1e-9)]
+    ex = None
+    if len({r for r, _ in faster}) >= 2:
+        v, se, b = extrapolate(*zip(*faster), to_rate=to_rate)
+        ex = dict(value=v, standard_error=se, exponent=b, rates_per_s=[r for r, _ in faster], to_rate_per_s=to_rate)
+    return ex, (at[0] if at else None)
+
+
 def campaign3_run(label, root=C3_RUNS):
     """campaign3[label]'s record from results/campaign3/quick/<label>/, or None if not run."""
     d = Path(root) / label
@@ -109,13 +123,9 @@ def campaign3_run(label, root=C3_RUNS):
     else:
         return None
     cyc = json.loads((d / "cyclic" / "summary.json").read_text()) if (d / "cyclic" / "summary.json").is_file() else {}
-    rate = [(b["rate_per_s"], b["delta_e_liquefied"]) for b in s.get("rate_study") or []
-            if b["k"] == "liq" and b.get("delta_e_liquefied")]
-    ex = None
-    if len({r for r, _ in rate}) >= 2:
-        v, se, b = extrapolate(*zip(*rate))
-        ex = dict(value=v, standard_error=se, exponent=b, rates_per_s=[r for r, _ in rate],
-                  to_rate_per_s=C3.THESIS_RATE_PER_S)
+    rate_all = [(b["rate_per_s"], b["delta_e_liquefied"]) for b in s.get("rate_study") or []
+                if b["k"] == "liq" and b.get("delta_e_liquefied")]
+    ex, measured = fit_and_measured(rate_all)
     th = C3.THESIS["poly" if label.startswith("poly") else "mono"]
     liq = next((b for b in s.get("branches") or [] if b.get("k") == "liq" and C3.is_main_rate(
         dict(mode="quick"), b.get("rate_per_s", C3.MODE["quick"]["rate_per_s"]))), None)
@@ -123,7 +133,8 @@ def campaign3_run(label, root=C3_RUNS):
                 cycles_to_p_below_1kPa=cyc.get("cycles_to_liquefaction"),    # campaign 2's criterion, of the cube
                 sigma_v_end_of_cycle_kPa=s.get("sv_end_of_cycle_kPa") or [],
                 Zm_at_liquefaction=None if liq is None else liq.get("Zm_start"),     # the liquefied branch's start
-                delta_e_liquefied_extrapolated=ex, liquefied_branch_at_quick_rate=liq,
+                delta_e_liquefied_extrapolated=ex, delta_e_liquefied_at_thesis_rate=measured,
+                liquefied_branch_at_quick_rate=liq,
                 thesis=dict(liquefaction_cycle=th["cycle_of_liquefaction"], liquefied_split=th["liquefied_split"],
                             table_6_1=th["table"]))
 
