@@ -29,7 +29,8 @@ struct Batch {
   long pair[kBatch];
   // Energy on: the closing terms of pairs that stopped touching, each with the number of touching
   // pairs staged before it, so that the write-back adds every term in pair order.
-  struct Closed { int before; double normal_J, sliding_J, rolling_J, work_J; };
+  struct Terms { double normal_J, sliding_J, rolling_J, work_J; };
+  struct Closed { int before; Terms terms; };
   Closed closed[kBatch];
   int n_closed = 0;
 
@@ -47,11 +48,11 @@ struct Batch {
   void set3(int k, int q, const Vec3& v) { f[k][q] = v[0]; f[k + 1][q] = v[1]; f[k + 2][q] = v[2]; }
 };
 
-inline void add_closed(StepSums& sums, const Batch::Closed& c) {
-  sums.dissipated_normal_J += c.normal_J;
-  sums.dissipated_sliding_J += c.sliding_J;
-  sums.dissipated_rolling_J += c.rolling_J;
-  sums.boundary_work_J += c.work_J;
+inline void add_terms(StepSums& sums, const Batch::Terms& t) {
+  sums.dissipated_normal_J += t.normal_J;
+  sums.dissipated_sliding_J += t.sliding_J;
+  sums.dissipated_rolling_J += t.rolling_J;
+  sums.boundary_work_J += t.work_J;
 }
 
 template <bool ROLLING, bool TWIST, bool ENERGY, class Lane>
@@ -103,11 +104,8 @@ EE_FLATTEN void evaluate_batch(Batch& b, int count, PairList& pairs, const Mater
   int k = 0;  // the next closing term (energy on)
   for (int q = 0; q < count; ++q) {
     if constexpr (ENERGY) {
-      for (; k < b.n_closed && b.closed[k].before == q; ++k) add_closed(sums, b.closed[k]);
-      sums.dissipated_normal_J += b.f[Batch::EN][q];
-      sums.dissipated_sliding_J += b.f[Batch::ES][q];
-      sums.dissipated_rolling_J += b.f[Batch::ER][q];
-      sums.boundary_work_J += b.f[Batch::EW][q];
+      for (; k < b.n_closed && b.closed[k].before == q; ++k) add_terms(sums, b.closed[k].terms);
+      add_terms(sums, Batch::Terms{b.f[Batch::EN][q], b.f[Batch::ES][q], b.f[Batch::ER][q], b.f[Batch::EW][q]});
     }
     const long p = b.pair[q];
     ContactHistory& h = pairs.history[p];
@@ -126,7 +124,7 @@ EE_FLATTEN void evaluate_batch(Batch& b, int count, PairList& pairs, const Mater
                   overlap_watch, p);
   }
   if constexpr (ENERGY) {
-    for (; k < b.n_closed; ++k) add_closed(sums, b.closed[k]);
+    for (; k < b.n_closed; ++k) add_terms(sums, b.closed[k].terms);
     b.n_closed = 0;
   }
 }
@@ -176,8 +174,8 @@ void pair_chunk_lanes(const Particles& P, PairList& pairs, const PeriodicCell& c
       if (b.n_closed == kBatch) flush();
       StepSums one;
       end_pair<ROLLING, true>(P, pairs, mat, aff, dt, p, l, d2, one);
-      b.closed[b.n_closed++] = Batch::Closed{count, one.dissipated_normal_J, one.dissipated_sliding_J,
-                                             one.dissipated_rolling_J, one.boundary_work_J};
+      b.closed[b.n_closed++] = Batch::Closed{count, {one.dissipated_normal_J, one.dissipated_sliding_J,
+                                                      one.dissipated_rolling_J, one.boundary_work_J}};
     };
     walk_pairs_split<ROLLING>(P, pairs, cell, begin, end, stage, close);
   } else {
