@@ -190,8 +190,6 @@ def findings(out, runs):
     missing = [f"{100 * A:g} %" for A, r in big.items() if not r]
     gone = f"; no run at {', '.join(missing)}" if missing else ""
 
-    def partial(parts_ok):
-        return conjunction(parts_ok, complete=not missing)
     if have_big:
         ts = {A: r["tau_stable_kPa"] for A, r in have_big.items()}
         mono = m["tau_stable_kPa"] if m else None
@@ -199,15 +197,16 @@ def findings(out, runs):
         if len(ts) == 2 and None not in ts.values():
             parts.append(abs(ts[0.5] / ts[1.0] - 1) < 0.25)
         add("Cyclic 50 % and 100 %: a constant tau about the same at both, below the monotonic one",
-            mark(partial(parts), "tau stable " + " / ".join(f"{100 * A:g} %: {_s(t)}" for A, t in ts.items())
+            mark(conjunction(parts, complete=not missing),
+                 "tau stable " + " / ".join(f"{100 * A:g} %: {_s(t)}" for A, t in ts.items())
                  + f" kPa; monotonic {_s(mono)} kPa" + gone, "|t50/t100 - 1| < 25 % and both below the monotonic"))
         bands = {A: r["shear_band_z_over_H"] for A, r in have_big.items()}
         add("Cyclic 50 % and 100 %: a band near the top",
-            mark(partial([None if b is None else b > 0.6 for b in bands.values()]),
+            mark(conjunction([None if b is None else b > 0.6 for b in bands.values()], complete=not missing),
                  "band z/H " + " / ".join(f"{100 * A:g} %: {_s(b, '{:.2f}')}" for A, b in bands.items()) + gone,
                  "z/H > 0.6 in the last cycle"))
         add("Cyclic 50 % and 100 %: Phi_d about 0.15",
-            mark(partial([abs(r["phi_d_final"] - 0.15) < 0.05 for r in have_big.values()]),
+            mark(conjunction([abs(r["phi_d_final"] - 0.15) < 0.05 for r in have_big.values()], complete=not missing),
                  "Phi_d final " + " / ".join(f"{100 * A:g} %: {r['phi_d_final']:.3f}" for A, r in have_big.items())
                  + gone, "within 0.05 of 0.15"))
     else:
