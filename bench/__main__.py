@@ -32,7 +32,7 @@ import numpy as np
 import engine_ext as ee
 
 # the shared pieces live in bench.common (bench.box uses them too); kept importable from here
-from bench.common import OUT, PARAMS, ROOT, machine, specimen, tiled  # noqa: F401
+from bench.common import OUT, PARAMS, REFERENCE_PATH, ROOT, machine, specimen, tiled  # noqa: F401
 GAMMA0, FREQ_HZ = 0.01, 5.0
 
 
@@ -276,8 +276,6 @@ def thesis_size_threads(pack, steps, dt_s, repeat):
                 thread_speedup_16k=m2 / m1, ext_pps_1t_16k_no_reorder=m0, ext_pps_1t_16k_no_reorder_all=plain)
 
 
-# The thesis's campaign-1 specimen and programme (campaigns.md): 16,672 particles, 5 Hz, ~70 cycles.
-REFERENCE_PATH = dict(n=16672, frequency_hz=5.0, cycles=70)
 
 
 def reference_path_estimate(o):

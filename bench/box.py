@@ -27,14 +27,12 @@ import argparse
 import json
 import statistics
 import time
-from pathlib import Path
 
 import numpy as np
 
 import engine_ext as ee
 
-OUT = Path(__file__).resolve().parents[1] / "bench" / "out"
-REFERENCE_PATH = dict(n=16672, frequency_hz=5.0, cycles=70)   # campaigns.md: the thesis's campaign-1 path
+from bench.common import OUT, REFERENCE_PATH
 
 
 class NoBoxSpecimen(RuntimeError):

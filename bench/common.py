@@ -13,6 +13,8 @@ import engine_ext as ee
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "out"
 PARAMS = dict(diameter_m=1.8e-3, young_Pa=1e9, density_kg_m3=2650.0, mu=0.5, mu_rolling=0.3, restitution=0.3)
+# The thesis's campaign-1 specimen and programme (campaigns.md): 16,672 particles, 5 Hz, ~70 cycles.
+REFERENCE_PATH = dict(n=16672, frequency_hz=5.0, cycles=70)
 
 
 def specimen(n=2000, seed=0):
