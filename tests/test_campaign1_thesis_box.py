@@ -109,12 +109,23 @@ def test_box_amplitude_that_crosses_centres_is_refused():
         box.check_amplitudes(H, dict(amp, eps=0.8, gyz=0.0), 240.0, C.diameter_m)
 
 
-def test_a_small_thesis_way_preparation(tmp_path):
-    """A 7 d box poured, compacted and relaxed: the cube is exactly L, the gravity is off, mu_r
-    is back at 0.35, and the count sets e."""
+@pytest.fixture(scope="module")
+def small_trial(tmp_path_factory):
+    """One real preparation of a 7 d box (about 20 s), logged as a search trial in a temporary
+    cache: (recipe, simulation, record, cache)."""
+    from studies.campaign1 import thesis_search as TS
     n = int(round(0.5 * (7 * C.diameter_m) ** 3 / (math.pi / 6 * C.diameter_m ** 3)))   # whole-box phi = 0.5
     rc = T.check(T.Recipe("quick", 0.79, n, 7 * C.diameter_m, 0.3, wall_speed_factor=200.0, seed=2))
-    sim, rec = T.prepare(rc, quiet=True)
+    cache = tmp_path_factory.mktemp("thesis_way")
+    sim, rec = TS.prepare_trial(rc, cache, quiet=True)
+    return rc, sim, rec, cache
+
+
+def test_a_small_thesis_way_preparation(small_trial):
+    """A 7 d box poured, compacted and relaxed: the cube is exactly L, the gravity is off, mu_r
+    is back at 0.35, and the count sets e."""
+    rc, sim, rec, _ = small_trial
+    n = rc.n
     H = np.asarray(sim.cell_H_m)
     assert np.allclose(np.diag(H), rc.edge_m, rtol=1e-12, atol=0)
     e_box = H[0, 0] ** 3 / (n * math.pi / 6 * C.diameter_m ** 3) - 1
@@ -128,6 +139,30 @@ def test_a_small_thesis_way_preparation(tmp_path):
     assert abs(rg["box"]["e"] - e_box) < 1e-12
     # the wall layers are looser than the box as a whole, which is looser than the cube (by centres)
     assert rg["wall_layers"]["e"] > rg["box"]["e"] > rg["cube"]["e"]
+
+
+def test_a_kept_trial_is_a_specimen_labelled_by_its_seed(small_trial):
+    """Another realisation of a recipe (--trial --keep): the trial's state becomes a specimen
+    file whose index label carries the seed, beside (never over) seed 0's bare label, and the
+    file holds the trial's spheres and cube stress."""
+    from studies import specimen as S
+    from studies.campaign1 import thesis_search as TS
+    assert TS.specimen_label(0.79) == "e0.79" and TS.specimen_label(0.79, None, 2) == "e0.79_s2"
+    assert TS.specimen_label(0.75, 0.0, 1) == "e0.75_count_mur0_s1"
+    rc, _, logged, tmp_path = small_trial
+    n = rc.n
+    rec = TS.run_trial(rc, tmp_path, quiet=True, need_state=True)        # read back from the log, not run again
+    assert rec["p_cube_kPa"] == logged["p_cube_kPa"]
+    path = TS.keep_trial(rec, [rec], "none (held)", TS.specimen_label(0.79, None, rc.seed), tmp_path, quiet=True)
+    idx = TS.index(tmp_path, "quick")
+    assert list(idx) == ["e0.79_s2"] and idx["e0.79_s2"]["file"] == path.name
+    assert idx["e0.79_s2"]["p_cube_kPa"] == rec["p_cube_kPa"]
+    assert len(S.load_simulation(path, threads=1).radii_m) == n
+    kept = json.loads(path.with_suffix(".report.json").read_text())
+    assert kept["search"]["knob"] == "none (held)" and len(kept["search"]["trials"]) == 1
+    r = subprocess.run([sys.executable, "-m", "studies.campaign1.thesis_search", "--keep", "--cache", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "keep" in r.stderr
 
 
 def test_count_guess_from_the_lid_trajectory():

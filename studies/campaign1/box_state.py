@@ -100,6 +100,8 @@ def e_profile(sim, n_points=1_000_000, seed=0, max_d=6.0):
     are the box's faces (an axis-aligned box, as after preparation)."""
     from studies.campaign1.box import LAYER_BIN_D, wall_layer_profile
     L = np.diag(np.asarray(sim.cell_H_m))
+    d = 2.0 * float(np.mean(sim.radii_m))
+    max_d = min(max_d, LAYER_BIN_D * np.floor(L.min() / (2 * d) / LAYER_BIN_D))   # no bin past the centre (empty: NaN)
     prof = wall_layer_profile(sim.positions_m, sim.radii_m, L, n_points=n_points, seed=seed, max_d=max_d)
     edges, phi = prof["bin_edges_d"], np.asarray(prof["solid_fraction"])
     with np.errstate(divide="ignore", invalid="ignore"):

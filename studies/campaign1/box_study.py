@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -101,45 +102,62 @@ def delivered_table(size, cache=None, paths=PATHS, labels=None, cycles=2, out=No
 
 
 TABLE_HEAD = """# Campaign 1 in the thesis's own specimen (issue 27), {size} size: {what}.
-# Written by `/usr/bin/python3 -m studies.campaign1.box_study tables --size {size}`; run with
+# Written by `/usr/bin/python3 -m studies.campaign1.box_study tables --size {size}{args}`; run with
 #   cd <repo> && yade-batch -j 2 {name} studies/rayleigh.py
 # (or /usr/bin/python3 -m studies.cluster.slurm submit {name} studies/rayleigh.py). A job stopped by
 # max_wall keeps its checkpoint; running the table again resumes it. Columns: studies/tables/campaign1.table.
 """
 
 
-def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None):
-    """The box table (nine paths quick, REFERENCE_PATHS at reference size, every specimen) and
-    the periodic twins' table (the same paths at the box cube's e; SHV and RSN 0 at reference
-    size). A run's e is the box's own e (whole box, 3 decimals) or the twin's."""
+def seed_of(label):
+    """The seed a specimen label names ('e0.79_s1' -> 1); the bare label is seed 0's."""
+    m = re.search(r"_s(\d+)$", label)
+    return int(m.group(1)) if m else 0
+
+
+def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None, paths=None, tag=""):
+    """The box table (nine paths quick, REFERENCE_PATHS at reference size, every seed-0 specimen
+    unless `labels` names others) and the periodic twins' table (the same paths at the box cube's
+    e; SHV and RSN 0 at reference size; seed 0's only: the other seeds' cubes have its e). A run's e
+    is the box's own e (whole box, 3 decimals) or the twin's; another seed's runs go to their own
+    folder (<size>_six_walls_s<seed>). tag: appended to the tables' names."""
     mode = "quick" if size == "quick" else "reference"
     max_wall = max_wall or (7200 if size == "quick" else 36000)   # quick: 100 cycles of SH, two jobs sharing the cores
     root = f"results/campaign1_box/runs/{size}"
     freq = 240     # the quick rate at both sizes: the rate study ruled rate out (issue 27)
     dt_out = 0 if size == "quick" else repr(1.0 / (freq * 48))   # reference: quick's 48 outputs a cycle, not every 2 ms
     rows_box, rows_per = [], []
-    paths = PATHS if size == "quick" else list(REFERENCE_PATHS)
+    paths_given, paths = paths, list(paths or (PATHS if size == "quick" else REFERENCE_PATHS))
     for label, spec in box_specimens(size, cache).items():
-        if labels and label not in labels:
+        if (labels and label not in labels) or (not labels and seed_of(label)):
             continue
         rel = spec.relative_to(ROOT) if spec.is_absolute() and ROOT in spec.parents else spec
         e = round(e_box(size, label, cache), 3)
+        out = f"{root}_six_walls" + (f"_s{seed_of(label)}" if seed_of(label) else "")
         for key in paths:
             rows_box.append(f"{key}_{label}_box  '{key}'  {e:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  "
-                            f"'{rel}'  '{root}_six_walls'  0  {dt_out}  1")
+                            f"'{rel}'  '{out}'  0  {dt_out}  1")
+        if seed_of(label):
+            continue
         em = matched_e(size, label, cache)
         for key in (paths if size == "quick" else ("SHV", "Rayleigh_RSN0")):
             rows_per.append(f"{key}_{label}_per  '{key}'  {em:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  ''  "
                             f"'{root}_periodic'  1  {dt_out}  1")
+    for rows in (rows_box, rows_per):      # path by path, each path's specimens together (a stable sort)
+        rows.sort(key=lambda r: paths.index(r.split("'")[1]))
     if not rows_box:      # an empty table would be a file that runs nothing and reads as a campaign
         raise FileNotFoundError(f"size: no thesis-way specimen of size {size} yet (make it with `/usr/bin/python3 -m "
                                 f"studies.campaign1.thesis_search --size {size} --e 0.75`); no table written")
     head = "description  path  e  mode  cycles  frequency  max_wall  e_basis  specimen  out  energy  output_interval  !THREADS"
     written = []
-    for tag, rows, what in (("", rows_box, "the paths in the box of six walls"),
-                            ("_periodic", rows_per, "the periodic twins at the box cube's e")):
-        name = f"studies/tables/campaign1_thesisbox_{size}{tag}.table"
-        text = TABLE_HEAD.format(size=size, what=what, name=name) + head + "\n" + "\n".join(rows) + "\n"
+    for kind, rows, what in (("", rows_box, "the paths in the box of six walls"),
+                             ("_periodic", rows_per, "the periodic twins at the box cube's e")):
+        if not rows:
+            continue
+        name = f"studies/tables/campaign1_thesisbox_{size}{tag}{kind}.table"
+        args = "".join(f" --{k} {' '.join(v) if isinstance(v, (list, tuple)) else v}"
+                       for k, v in (("labels", labels), ("paths", paths_given), ("tag", tag)) if v)
+        text = TABLE_HEAD.format(size=size, what=what, name=name, args=args) + head + "\n" + "\n".join(rows) + "\n"
         atomic_write_text(ROOT / name, text)
         written.append(name)
     return written
@@ -152,11 +170,14 @@ def main(argv=None):
     ap.add_argument("--e", nargs="+", type=float, default=list(E_LABELS), help="specimens: the thesis's e")
     ap.add_argument("--count-search-mu", type=float, default=None, help="specimens: hold mu_r,c and search the count")
     ap.add_argument("--labels", nargs="+", default=None, help="matched, delivered, tables: these specimens only")
-    ap.add_argument("--paths", nargs="+", default=PATHS)
+    ap.add_argument("--paths", nargs="+", default=None, help="delivered, tables: these paths only (default: the nine; "
+                    "tables at reference size: " + ", ".join(REFERENCE_PATHS) + ")")
+    ap.add_argument("--tag", default="", help="tables: appended to the tables' names (e.g. _seeds)")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--cache", default=None)
     ap.add_argument("--cycles", type=int, default=2, help="delivered: cycles at full amplitude (default 2)")
     a = ap.parse_args(argv)
+    a.paths_given, a.paths = a.paths, a.paths or PATHS
     try:
         if a.what == "specimens":
             for e in a.e:
@@ -169,7 +190,7 @@ def main(argv=None):
         elif a.what == "delivered":
             delivered_table(a.size, a.cache, a.paths, a.labels, a.cycles)
         else:
-            for name in write_tables(a.size, a.cache, labels=a.labels):
+            for name in write_tables(a.size, a.cache, labels=a.labels, paths=a.paths_given, tag=a.tag):
                 print(name)
         return 0
     except (T.PreparationError, FileNotFoundError, KeyError) as exc:

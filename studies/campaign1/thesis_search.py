@@ -55,10 +55,12 @@ def trial_file(cache_dir, rc):
     return folder(cache_dir, rc.size) / "trials" / f"{rc.key()}.json"
 
 
-def specimen_label(e_label, count_search_mu=None):
+def specimen_label(e_label, count_search_mu=None, seed=0):
     """'e0.79': the thesis's count, mu_r,c searched; 'e0.79_count_mur0': mu_r,c held at 0, the
-    count searched from the thesis's count at e = 0.79."""
-    return f"e{float(e_label):g}" + ("" if count_search_mu is None else f"_count_mur{float(count_search_mu):g}")
+    count searched from the thesis's count at e = 0.79; '_s1' after either: seed 1 (seed 0 is the
+    default specimen and keeps the bare label)."""
+    return (f"e{float(e_label):g}" + ("" if count_search_mu is None else f"_count_mur{float(count_search_mu):g}")
+            + ("" if not seed else f"_s{int(seed)}"))
 
 
 def index(cache_dir, size):
@@ -74,6 +76,12 @@ def run_trial(rc, cache_dir, threads=1, quiet=False, need_state=False):
     out = trial_file(cache_dir, rc)
     if out.is_file() and (out.with_suffix(".state.npz").is_file() or not need_state):
         return json.loads(out.read_text())
+    return prepare_trial(rc, cache_dir, threads, quiet)[1]
+
+
+def prepare_trial(rc, cache_dir, threads=1, quiet=False):
+    """Run one preparation (resuming its checkpoint) and log it; returns (simulation, record)."""
+    out = trial_file(cache_dir, rc)
     out.parent.mkdir(parents=True, exist_ok=True)
     ck = out.with_suffix(".checkpoint.npz")
     sim, rec = T.prepare(rc, threads=threads, checkpoint=ck, quiet=quiet)
@@ -83,7 +91,7 @@ def run_trial(rc, cache_dir, threads=1, quiet=False, need_state=False):
     atomic_write_text(out, json.dumps(rec, indent=1, default=float))
     for f in (ck, Path(str(ck) + ".json")):
         f.unlink(missing_ok=True)
-    return rec
+    return sim, rec
 
 
 def _spawn(rc, cache_dir, quiet):
@@ -212,8 +220,16 @@ def make_specimen(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cach
     mu_r,c at this value and search the count instead (search_count)."""
     if count_search_mu is None:
         best, done = search(size, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n, max_trials, min_step)
+        knob = "mu_rolling_compaction"
     else:
         best, done = search_count(size, count_search_mu, e_label, seed, wall_speed_factor, workers, cache_dir, quiet, n)
+        knob = "n (mu_r,c held)"
+    return keep_trial(best, done, knob, specimen_label(e_label, count_search_mu, seed), cache_dir, quiet)
+
+
+def keep_trial(best, done, knob, label, cache_dir=None, quiet=False):
+    """Write trial `best` (a trial record) as the specimen file under `label` in the size's
+    index.json; done: the trials it was chosen from, recorded with it; knob: what was searched."""
     rc = T.Recipe(**best["recipe"])
     run_trial(rc, cache_dir, quiet=quiet, need_state=True)
     path = specimen_file(cache_dir, rc)
@@ -223,8 +239,7 @@ def make_specimen(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cach
     sim.material = C.material()
     sim.set_gravity((0.0, 0.0, 0.0))
     rec = dict(best, regions=box_state.regions(sim, T.MEASUREMENT_CUBE),
-               search=dict(target_kPa=TARGET_KPA, tolerance=TOLERANCE,
-                           knob="mu_rolling_compaction" if count_search_mu is None else "n (mu_r,c held)",
+               search=dict(target_kPa=TARGET_KPA, tolerance=TOLERANCE, knob=knob,
                            trials=[dict(mu_rolling_compaction=d["recipe"]["mu_rolling_compaction"], n=d["recipe"]["n"],
                                         p_cube_kPa=d["p_cube_kPa"], K0_cube=d["regions"]["cube"]["K0"],
                                         bed_top_m=d["pour"]["bed_top_m"]) for d in done]),
@@ -233,8 +248,7 @@ def make_specimen(size, e_label, seed=0, wall_speed_factor=50.0, workers=2, cach
     path.parent.mkdir(parents=True, exist_ok=True)
     S.save_simulation(sim, path, C, procedure=T.PROCEDURE, parameters=rec, seed=rc.seed)
     atomic_write_text(path.with_suffix(".report.json"), json.dumps(rec, indent=1, default=float))
-    label = specimen_label(e_label, count_search_mu)
-    idx_path = folder(cache_dir, size) / "index.json"
+    idx_path = folder(cache_dir, rc.size) / "index.json"
     idx = json.loads(idx_path.read_text()) if idx_path.is_file() else {}
     idx[label] = dict(file=path.name, knob=rec["search"]["knob"], recipe=rec["recipe"], p_cube_kPa=rec["p_cube_kPa"])
     atomic_write_text(idx_path, json.dumps(idx, indent=1, sort_keys=True))
@@ -262,14 +276,21 @@ def main(argv=None):
                     f"the search tries (default {MIN_STEP:g}), in (0, 0.1]")
     ap.add_argument("--trial", action="store_true", help="run one trial (--mu-rolling-compaction) and exit")
     ap.add_argument("--mu-rolling-compaction", type=float, default=None)
+    ap.add_argument("--keep", action="store_true", help="with --trial: write the trial as a specimen file, labelled "
+                    "by e and seed in index.json (another realisation of a recipe, e.g. seeds 1 and 2)")
     ap.add_argument("--count-search-mu", type=float, default=None, help="hold mu_r,c at this value and search the "
                     "count for 100 kPa instead (when no mu_r,c in [0, 1] reaches it at the thesis's count)")
     a = ap.parse_args(argv)
     try:
+        if a.keep and not a.trial:
+            raise T.PreparationError("keep: allowed only with --trial (a search keeps its own choice)")
         if a.trial:
             rc = T.recipe(a.size, a.e, a.mu_rolling_compaction, a.wall_speed_factor, a.seed, a.n)
             rec = run_trial(rc, a.cache, quiet=a.quiet)
             print(f"[trial {rc.key()}] p'_cube = {rec['p_cube_kPa']:.3f} kPa", flush=True)
+            if a.keep:     # another realisation of a recipe, not a search: its knob says so
+                keep_trial(rec, [rec], f"none (mu_r,c held at {rc.mu_rolling_compaction:g}, seed {rc.seed})",
+                           specimen_label(a.e, None, rc.seed), a.cache, a.quiet)
             return 0
         if a.workers < 1:
             raise T.PreparationError(f"workers = {a.workers}: allowed >= 1")
