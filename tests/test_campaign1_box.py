@@ -108,3 +108,26 @@ def test_box_rows_carry_the_cube9_stress_the_dissipation_and_the_delivered_F(box
         nde = delivered.nde_from_rows(c["t_s"], box_report._tensor(c, "s", "_kPa"), box_report.nominal_F(c),
                                       float(c["p_kPa"][0]))
         assert abs(nde[-1] - c["NDE"][-1]) < 0.05 * abs(c["NDE"][-1]), (key, nde[-1], c["NDE"][-1])
+
+
+def test_seed_rows_give_each_seeds_path_ratio_and_its_bound():
+    """Per seed: N_L(SHV) / N_L(RSN 0) from the longest SHV run, by the engine's stop and by the
+    cube's 1 kPa; a seed whose SHV did not liquefy gives a lower bound, and a seed without both
+    paths gives no row."""
+    from studies.campaign1 import box_report
+
+    def run(seed, path, liq, cycles, cube):
+        return dict(boundary="six_walls", size="quick", seed=seed, path=path, liquefied=liq, cycles_run=cycles,
+                    cycles_to_liquefaction=cycles if liq else None, cycle_cube_below_1kPa=cube)
+    rep = dict(specimens={"quick_e0.79": dict(p_cube_kPa=98.7, K0_cube=0.53),
+                          "quick_e0.79_s1": dict(p_cube_kPa=70.2, K0_cube=0.54)},
+               runs=[run(0, "SHV", False, 100.0, None), run(0, "SHV", True, 156.0, 145.0),
+                     run(0, "Rayleigh_RSN0", True, 42.0, 32.0),
+                     run(1, "SHV", False, 100.0, None), run(1, "Rayleigh_RSN0", True, 40.0, 25.0),
+                     run(2, "SHV", True, 50.0, 45.0)])
+    rows = {r["seed"]: r for r in box_report.seed_rows(rep)}
+    assert sorted(rows) == [0, 1]
+    assert rows[0]["ratio_engine"] == pytest.approx(156.0 / 42.0, rel=1e-12)
+    assert rows[0]["ratio_cube"] == pytest.approx(145.0 / 32.0, rel=1e-12) and rows[0]["bound"] == "exact"
+    assert rows[1]["ratio_engine"] == pytest.approx(100.0 / 40.0, rel=1e-12) and rows[1]["bound"].startswith("lower")
+    assert rows[1]["ratio_cube"] == pytest.approx(100.0 / 25.0, rel=1e-12) and rows[1]["p_cube0_kPa"] == 70.2

@@ -27,6 +27,11 @@ def _txt(c, bound):
     return f"> {c:.1f}" if bound else f"{c:.1f}"
 
 
+def _where(r):
+    """A run's boundary, and its seed where it is not the default specimen's."""
+    return r["boundary"] + (f", seed {r['seed']}" if r.get("seed") else "")
+
+
 def findings(rep):
     """Rows (claim, thesis, this run, mark, rule)."""
     th = rep["thesis_cycles_e075"]
@@ -39,11 +44,11 @@ def findings(rep):
                          f"{s['K0_cube']:.3f}", "agrees" if ok else "disagrees", "within 0.05"])
     by = {}
     for r in rep["runs"]:      # a path run twice (SHV to 100 and to 200 cycles): the longer run
-        d = by.setdefault((r["boundary"], r["size"], r["e_box"]), {})
+        d = by.setdefault((r["boundary"], r["size"], r["e_box"], r.get("seed", 0)), {})
         if r["path"] not in d or r["cycles_run"] > d[r["path"]]["cycles_run"]:
             d[r["path"]] = r
-    for (boundary, size, e), paths in sorted(by.items(), key=lambda kv: str(kv[0])):
-        where = f"{boundary}, {size}, e = {e:g}"
+    for (boundary, size, e, seed), paths in sorted(by.items(), key=lambda kv: str(kv[0])):
+        where = f"{boundary}, {size}, e = {e:g}" + (f", seed {seed}" if seed else "")
         shv, rsn0 = paths.get("SHV"), paths.get("Rayleigh_RSN0")
         if shv and rsn0:
             (a, a_lb), (b, b_lb) = _cycles(shv), _cycles(rsn0)
@@ -114,12 +119,12 @@ def blocks(rep, out_dir):
           R.heading("Runs")]
     b.append(R.table(["boundary", "size", "e", "path", "liquefied", "cycles", "RNDE nominal", "RNDE delivered",
                       "RNDE dissipation"],
-                     [[r["boundary"], r["size"], r["e_box"], r["path"], r["liquefied"], _txt(*_cycles(r)),
+                     [[_where(r), r["size"], r["e_box"], r["path"], r["liquefied"], _txt(*_cycles(r)),
                        r["rnde_nominal"], r["rnde_delivered"], r["rnde_dissipation"]] for r in rep["runs"]]))
     b.append(R.heading("Key figures"))
     b += [R.figure(out_dir / f, f) for f in rep.get("figures", [])]
     b += [R.heading("The runs' folders"),
-          R.links([(f"{r['boundary']} {r['path']} e = {r['e_box']:g}", f"{r['dir']}/README.md") for r in rep["runs"]])]
+          R.links([(f"{_where(r)} {r['path']} e = {r['e_box']:g}", f"{r['dir']}/README.md") for r in rep["runs"]])]
     return b
 
 

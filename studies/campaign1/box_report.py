@@ -105,7 +105,10 @@ def runs(size, missing=None):
                           # the control: the periodic twin at the shear amplitude the box delivers
                           ("periodic_at_delivered_shear", f"{size}_periodic_delivered_amplitude"),
                           # the twin matched to the cube in K0 as well as e (studies.campaign1.k0_twin)
-                          ("periodic_K0_matched", f"{size}_periodic_K0match")):
+                          ("periodic_K0_matched", f"{size}_periodic_K0match"),
+                          # other realisations of seed 0's recipe (box_study tables --tag _seeds)
+                          *(("six_walls", s.name) for s in sorted(root.glob(f"{size}_six_walls_s[0-9]*")))):
+        seed = int(sub.rsplit("_s", 1)[1]) if sub.startswith(f"{size}_six_walls_s") else 0
         for d in sorted((root / sub).glob("*/summary.json")):
             if not (d.parent / "timeseries.csv").is_file():
                 if missing is not None:
@@ -113,7 +116,7 @@ def runs(size, missing=None):
                 continue
             nde, s, c = nde_three_ways(d.parent)
             found.append(dict(boundary=boundary, size=size, dir=str(d.parent.relative_to(OUT)), path=s["path"],
-                              e_label=s["e"], n=int(s["n_particles"]), nde=nde, series=c, summary=s))
+                              e_label=s["e"], n=int(s["n_particles"]), nde=nde, series=c, summary=s, seed=seed))
     return found
 
 
@@ -121,7 +124,8 @@ def with_rnde(found):
     out = []
     for r in found:
         # SHV's reference: the one that liquefied, else the one that ran longest
-        shv = [x for x in found if x["boundary"] == r["boundary"] and x["e_label"] == r["e_label"] and x["path"] == "SHV"]
+        shv = [x for x in found if x["boundary"] == r["boundary"] and x["e_label"] == r["e_label"]
+               and x["seed"] == r["seed"] and x["path"] == "SHV"]
         ref = max(shv, key=lambda x: (x["nde"]["liquefied"], x["nde"]["cycles"]), default=None)
         rn = {}
         for way in ("nominal", "delivered", "dissipation"):
@@ -214,6 +218,9 @@ def figures(found, size):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     made = []
+    seeds = found
+    found = [r for r in found if r["seed"] == 0]          # the other seeds have their own figure (seed_figure)
+    made += seed_figure(seeds, size)
     for e in sorted({r["e_label"] for r in found if r["boundary"] == "six_walls"}, reverse=True):
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.5), sharey=True)
         for ax, boundary in zip(axes, ("six_walls", "periodic")):
@@ -242,6 +249,66 @@ def figures(found, size):
         plt.close(fig)
         made.append(name)
     return made
+
+
+def seed_figure(found, size):
+    """The measurement cube's p' against cycles, one panel per seed of the box specimen's recipe."""
+    seeds = sorted({r["seed"] for r in found if r["boundary"] == "six_walls"})
+    if len(seeds) < 2:
+        return []
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(seeds), figsize=(4.5 * len(seeds), 4), sharey=True, squeeze=False)
+    for ax, seed in zip(axes[0], seeds):
+        for r in sorted(found, key=lambda x: box_study.PATHS.index(x["path"])):
+            if r["boundary"] != "six_walls" or r["seed"] != seed or (seed == 0 and r["path"] not in SEED_PATHS):
+                continue
+            c = r["series"]
+            ax.semilogy(c["cycle"], np.maximum(c.get("p_cube9_kPa", c["p_kPa"]), 1e-4), lw=1,
+                        label=f"{r['path']}" + (f" (to {r['summary']['cycles_run']:.0f})" if r['summary']['cycles_run'] > 100.5 else ""),
+                        color=f"C{box_study.PATHS.index(r['path'])}")
+        ax.set_title(f"seed {seed}")
+        ax.set_xlabel("cycle")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[0][0].set_ylabel("p' of the measurement cube (kPa)")
+    fig.suptitle(f"campaign 1, {size} size, the box specimen's recipe (mu_r,c held) on three seeds")
+    fig.tight_layout()
+    name = f"p_vs_cycle_{size}_seeds.png"
+    fig.savefig(OUT / name, dpi=110)
+    plt.close(fig)
+    return [name]
+
+
+SEED_PATHS = ("SHV", "Love_AR1", "Rayleigh_RSN0", "Rayleigh_RSN1")
+
+
+def seed_rows(rep):
+    """Per seed of the box's quick recipe: the cube's p' at the start and N_L(SHV) / N_L(RSN 0),
+    by the engine's criterion and by the cube's (a lower bound where SHV did not liquefy)."""
+    out = []
+    by = {}
+    for r in rep["runs"]:
+        if r["boundary"] == "six_walls" and r["size"] == "quick":
+            by.setdefault(r["seed"], {}).setdefault(r["path"], []).append(r)
+    for seed, paths in sorted(by.items()):
+        if "SHV" not in paths or "Rayleigh_RSN0" not in paths:
+            continue
+        shv = max(paths["SHV"], key=lambda r: r["cycles_run"])
+        rsn = paths["Rayleigh_RSN0"][0]
+        label = "e0.79" + (f"_s{seed}" if seed else "")
+        spec = rep["specimens"].get(f"quick_{label}", {})
+        def n(r):
+            return r["cycles_to_liquefaction"] if r["liquefied"] else r["cycles_run"]
+        cube = (shv["cycle_cube_below_1kPa"] or shv["cycles_run"]) / rsn["cycle_cube_below_1kPa"] \
+            if rsn["cycle_cube_below_1kPa"] else None
+        out.append(dict(seed=seed, p_cube0_kPa=spec.get("p_cube_kPa"), K0_cube=spec.get("K0_cube"),
+                        cycles={p: n(max(v, key=lambda r: r["cycles_run"])) for p, v in paths.items()},
+                        liquefied={p: max(v, key=lambda r: r["cycles_run"])["liquefied"] for p, v in paths.items()},
+                        ratio_engine=n(shv) / n(rsn), ratio_cube=cube,
+                        bound="exact" if shv["liquefied"] else "lower bound: SHV did not liquefy"))
+    return out
 
 
 def specimen_figures(specimens):
@@ -340,13 +407,26 @@ def tables_md(rep):
           "output at which the 9/10 cube's p' (the cell's, periodic) is below 1 kPa.", "",
           "| boundary | size | e | path | liquefied | cycles | cube < 1 kPa at | RNDE nominal | RNDE delivered | "
           "RNDE dissipation | thesis cycles (e = 0.75) |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in sorted(rep["runs"], key=lambda r: (r["boundary"], r["size"], -r["e_box"], box_study.PATHS.index(r["path"]))):
+    for r in sorted(rep["runs"], key=lambda r: (r["boundary"], r["size"], r.get("seed", 0), -r["e_box"],
+                                                box_study.PATHS.index(r["path"]))):
         th = THESIS_CYCLES_E075.get(r["path"])
         le = "<= " if r["rnde_kind"] and r["rnde_kind"].startswith("upper") and r["rnde_nominal"] is not None else ""
-        L.append(f"| {r['boundary']} | {r['size']} | {r['e_box']:g} | {r['path']} | {r['liquefied']} | "
+        b = r["boundary"] + (f", seed {r['seed']}" if r.get("seed") else "")
+        L.append(f"| {b} | {r['size']} | {r['e_box']:g} | {r['path']} | {r['liquefied']} | "
                  f"{_f(r['cycles_to_liquefaction'] if r['liquefied'] else r['cycles_run'], '{:.2f}')}"
                  f"{'' if r['liquefied'] else ' (not liquefied)'} | {_f(r['cycle_cube_below_1kPa'], '{:.2f}')} | {le}{_f(r['rnde_nominal'])} | {le}{_f(r['rnde_delivered'])} | "
                  f"{le}{_f(r['rnde_dissipation'])} | {'-' if th is None else f'{th[0]}-{th[1]}'} |")
+    if rep.get("seeds"):
+        L += ["", "## Seeds: the box specimen's quick recipe (mu_r,c = 0.003, lid x 50) on three seeds", "",
+              "N_L: cycles to the engine's stop (or the cycles run, where a path did not liquefy); by the cube: the "
+              "first output with the cube's p' below 1 kPa. The ratio is a lower bound where SHV did not liquefy.", "",
+              "| seed | p' cube at start (kPa) | K0 cube | " + " | ".join(f"N_L {p}" for p in SEED_PATHS)
+              + " | N_L(SHV) / N_L(RSN 0) | by the cube | |", "|" + "---|" * (len(SEED_PATHS) + 6)]
+        for r in rep["seeds"]:
+            cyc = [("-" if p not in r["cycles"] else f"{r['cycles'][p]:.1f}" + ("" if r["liquefied"][p] else " (not)"))
+                   for p in SEED_PATHS]
+            L.append(f"| {r['seed']} | {_f(r['p_cube0_kPa'], '{:.1f}')} | {_f(r['K0_cube'])} | " + " | ".join(cyc)
+                     + f" | {_f(r['ratio_engine'], '{:.2f}')} | {_f(r['ratio_cube'], '{:.2f}')} | {r['bound']} |")
     return "\n".join(L) + "\n"
 
 
@@ -374,7 +454,8 @@ def main(argv=None):
                 print(f"[box report] {box_page.write(json.loads((OUT / 'report.json').read_text()), OUT)}", flush=True)
             return 0
         for r in found:
-            rep["runs"].append(dict(boundary=r["boundary"], size=size, n=r["n"], e_box=r["e_label"], path=r["path"],
+            rep["runs"].append(dict(boundary=r["boundary"], seed=r["seed"], size=size, n=r["n"], e_box=r["e_label"],
+                                    path=r["path"],
                                     dir=r["dir"], liquefied=r["nde"]["liquefied"],
                                     cycles_to_liquefaction=r["nde"]["cycles"] if r["nde"]["liquefied"] else None,
                                     cycles_run=r["summary"]["cycles_run"],
@@ -389,6 +470,7 @@ def main(argv=None):
         for path, by in by_path.items():
             first = by.get("quick_e0.79") or next(iter(by.values()))
             by["gamma_ratio"], by["eps_ratio"] = first["gamma_ratio"], first["eps_ratio"]
+    rep["seeds"] = seed_rows(rep)
     OUT.mkdir(parents=True, exist_ok=True)
     rep["figures"] += specimen_figures(rep["specimens"]) + delivered_figure(rep["delivered"])
     atomic_write_text(OUT / "report.json", json.dumps(rep, indent=1, default=_json))
