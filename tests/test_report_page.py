@@ -156,3 +156,31 @@ def test_campaign1_report_command_from_the_committed_runs(tmp_path):
     r = subprocess.run([sys.executable, str(REPO_ROOT / "studies" / "rayleigh.py"), "--report", "--out",
                         str(tmp_path / "empty")], capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "no campaign-1 runs" in r.stderr
+
+
+def test_angle_of_repose_page_from_its_committed_runs(tmp_path):
+    """The angle-of-repose report from the committed quick runs (summaries only) in a temporary
+    folder: report.json beside report.html, every finding marked by its stated rule, the figure
+    drawn, no errors."""
+    import shutil as sh
+    from studies import REPO_ROOT
+    from studies.repose import report
+    src = REPO_ROOT / "results" / "angle_of_repose" / "quick"
+    for d in src.iterdir():
+        if (d / "summary.json").is_file():
+            (tmp_path / d.name).mkdir()
+            sh.copy(d / "summary.json", tmp_path / d.name / "summary.json")
+    rep = report.write_report(tmp_path, quiet=True)
+    assert json.loads((tmp_path / "report.json").read_text())["thesis_table"] == json.loads(json.dumps(
+        rep["thesis_table"]))
+    marks = [report.finding_mark(r) for r in rep["thesis_table"]]
+    for r, m in zip(rep["thesis_table"], marks):
+        if r["n_seeds"] >= 2:
+            assert (m == "agrees") == (abs(r["difference_deg"]) <= 2 * r["seed_std"])
+        else:
+            assert m == "not testable"
+    page = tmp_path / "report.html"
+    chk = _self_check(page, tmp_path)
+    assert chk["errors"] == [] and len(chk["figures"]) == 1
+    assert all(f["natural_w"] > 0 and f["w"] > 0 for f in chk["figures"])
+    assert page.read_text().count('class="mark"') == len(marks)

@@ -174,9 +174,51 @@ Made by `yade -n -x studies/angle_of_repose.py --report --out {shown}` from the 
 Figure: `angle_vs_mu_rolling.png`. Data: `sweep.csv`, `report.json`.
 """
     atomic_write_text(out / "README.md", txt)
+    page = write_page(out, rep, shown)
     if not quiet:
         print(txt, flush=True)
+        print(f"[angle of repose] report: {page}", flush=True)
     return rep
+
+
+def finding_mark(row):
+    """agrees when the thesis's angle is within twice the seed-to-seed spread of this project's
+    mean; with fewer than two seeds the spread is unknown: not testable."""
+    if row["project_deg"] is None or row["n_seeds"] < 2 or row["seed_std"] is None:
+        return "not testable"
+    return "agrees" if abs(row["difference_deg"]) <= 2.0 * row["seed_std"] else "disagrees"
+
+
+def write_page(out, rep, shown=None):
+    """report.html beside report.json: what was run, the thesis's angles beside this project's
+    (each marked by finding_mark), the calibration, the figure and the runs' folders."""
+    from studies.core import report_page as R
+    out = Path(out)
+    cal = rep["calibration"]
+    rows = [[f"angle of repose, campaign-{r['campaign']} particles, mu_r = {r['mu_rolling']:g}", r["thesis_deg"],
+             "-" if r["project_deg"] is None else f"{r['project_deg']:.2f} +- {_f(r['seed_std'])} ({r['n_seeds']} seeds)",
+             finding_mark(r), "agrees: within twice the seed-to-seed spread; one seed: not testable"]
+            for r in rep["thesis_table"]]
+    cal_txt = (f"mu_r = {cal['mu_rolling']:.3f} +- {cal['uncertainty']:.3f} gives the target {cal['target_deg']} deg "
+               f"(campaign-{cal['campaign']} particles; bracket {cal['bracket']}, slope {cal['slope_deg']:.1f} deg per "
+               f"unit mu_r, sigma {cal['sigma_deg']:.2f} deg from the {cal['sigma_source']})"
+               if cal.get("mu_rolling") is not None else cal.get("note", "no calibration"))
+    blocks = [R.para("The angle of repose of a heap lifted out of a cylinder (thesis, section 3.4), the calibration "
+                     "of the rolling resistance mu_r against it, and the thesis's angles beside this project's. "
+                     "Angles in degrees; the numbers are report.json's beside this page."),
+              R.heading("What was run"),
+              R.para(f"{rep['runs']} runs in this folder, each with its README.md and summary.json (parameters, "
+                     f"seed and scaling). The quick scene is scaled; the runs' own READMEs say how."),
+              R.commands(f"yade -n -x studies/angle_of_repose.py --report --out {shown or out}"),
+              R.heading("Findings: the thesis beside this run"),
+              R.table(["claim", "thesis (deg)", "this project (deg)", "mark", "rule"], rows, mark_column=3),
+              R.heading("Calibration"), R.para(cal_txt), R.heading("Key figures")]
+    if (out / "angle_vs_mu_rolling.png").is_file():
+        blocks.append(R.figure(out / "angle_vs_mu_rolling.png", "the angle of repose against mu_r, each campaign's "
+                               "particles, with the thesis's angles"))
+    blocks += [R.heading("Runs"), R.links([(d.name, f"{d.name}/README.md")
+                                           for d in sorted(out.iterdir()) if (d / "summary.json").is_file()])]
+    return R.write(out / "report.html", "Angle of repose: sweep, calibration and the thesis's angles", blocks)
 
 
 def calibrate(out, cfgs, target_deg, run, quiet=False):
