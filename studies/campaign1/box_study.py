@@ -32,7 +32,7 @@ E_LABELS = (0.79, 0.75)
 PATHS = [p for fam in ("sh", "love", "rayleigh") for p in FAMILIES[fam]]
 OUT = ROOT / "results" / "campaign1_box"
 WALL_SPEED_FACTOR = 50.0
-REFERENCE_PATHS = ("SHV", "Love_AR1", "Rayleigh_RSN0", "Rayleigh_RSN1")
+REFERENCE_PATHS = ("Rayleigh_RSN0", "SHV", "Rayleigh_RSN1", "Love_AR1")   # RSN 0 first: the shortest, so a stop leaves one whole
 
 
 def box_specimens(size, cache=None):
