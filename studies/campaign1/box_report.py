@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 from pathlib import Path
 
@@ -108,7 +109,8 @@ def runs(size, missing=None):
                           ("periodic_K0_matched", f"{size}_periodic_K0match"),
                           # other realisations of seed 0's recipe (box_study tables --tag _seeds)
                           *(("six_walls", s.name) for s in sorted(root.glob(f"{size}_six_walls_s[0-9]*")))):
-        seed = int(sub.rsplit("_s", 1)[1]) if sub.startswith(f"{size}_six_walls_s") else 0
+        m = re.match(rf"{size}_six_walls_s(\d+)", sub)      # <size>_six_walls_s2, or _s2_200 (run on to 200 cycles)
+        seed = int(m.group(1)) if m else 0
         for d in sorted((root / sub).glob("*/summary.json")):
             if not (d.parent / "timeseries.csv").is_file():
                 if missing is not None:
@@ -260,9 +262,14 @@ def seed_figure(found, size):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, len(seeds), figsize=(4.5 * len(seeds), 4), sharey=True, squeeze=False)
+    longest = {}       # a path run twice (to 100 and on to 200 cycles): the longer run
+    for r in found:
+        k = (r["seed"], r["path"])
+        if r["boundary"] == "six_walls" and (k not in longest or r["summary"]["cycles_run"] > longest[k]["summary"]["cycles_run"]):
+            longest[k] = r
     for ax, seed in zip(axes[0], seeds):
-        for r in sorted(found, key=lambda x: box_study.PATHS.index(x["path"])):
-            if r["boundary"] != "six_walls" or r["seed"] != seed or (seed == 0 and r["path"] not in SEED_PATHS):
+        for r in sorted(longest.values(), key=lambda x: box_study.PATHS.index(x["path"])):
+            if r["seed"] != seed or r["path"] not in SEED_PATHS:
                 continue
             c = r["series"]
             ax.semilogy(c["cycle"], np.maximum(c.get("p_cube9_kPa", c["p_kPa"]), 1e-4), lw=1,
