@@ -242,7 +242,10 @@ def figures(found, size):
                                                             " (cell, the box cube's e)"))
             ax.set_xlabel("cycle")
             ax.grid(alpha=0.3)
-            ax.legend(fontsize=7)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
+            else:       # the reference size's periodic twins are not run yet
+                ax.text(0.5, 0.5, "no runs yet", ha="center", va="center", transform=ax.transAxes)
         axes[0].set_ylabel("p' (kPa)")
         fig.suptitle(f"campaign 1, {size} size, thesis-way box specimen at e = {e:g} (whole box)")
         fig.tight_layout()
