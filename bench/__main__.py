@@ -280,10 +280,11 @@ def thesis_size_threads(pack, steps, dt_s, repeat):
 
 def reference_path_estimate(o):
     """Wall time of one reference campaign-1 path from the measured throughput at N closest to
-    the thesis's, at the bench's dt (the same d and E)."""
+    the thesis's, at campaign 1's dt where bench.box ran (else the bench's)."""
     ref = REFERENCE_PATH
     near = min(o["scaling"], key=lambda s: abs(s["n"] - ref["n"]))
-    steps = ref["cycles"] / (ref["frequency_hz"] * o["dt_s"])
+    # the path is campaign 1's: its dt where bench.box measured it, else the bench's (the same Eq. 3.23)
+    steps = ref["cycles"] / (ref["frequency_hz"] * o.get("box_dt_s", o["dt_s"]))
     wall_s = ref["n"] * steps / near["pps"]
     out = dict(reference_path_steps=steps, reference_path_pps=near["pps"], reference_path_pps_at_n=near["n"],
                reference_path_wall_h=wall_s / 3600.0)

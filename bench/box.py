@@ -117,7 +117,9 @@ def measure(steps=1500, repeat=3, path="Rayleigh_RSN0", quiet=False):
     return dict(
         box_specimen=dict(source=source, n=len(rb), edge_m=float(Hb[0, 0]), Z=runs["box_1t"][0]["Z"]),
         periodic_specimen=dict(source="the bench specimen tiled 2 x 2 x 2", n=len(rp), Z=runs["per_1t"][0]["Z"]),
-        path=path, frequency_hz=runs["box_1t"][0]["frequency_hz"], steps=steps, repeat=repeat, dt_s=dt,
+        # box_-prefixed: python3 -m bench merges these keys beside its own 2000-sphere dt, steps, ...
+        box_path=path, box_frequency_hz=runs["box_1t"][0]["frequency_hz"], box_steps=steps, box_repeat=repeat,
+        box_dt_s=dt,
         box_pps_1t_16k=med["box_1t"], box_pps_2t_16k=med["box_2t"],
         periodic_c1_pps_1t_16k=med["per_1t"], periodic_c1_pps_2t_16k=med["per_2t"],
         box_energy_pps_1t_16k=med["box_energy_1t"], box_energy_pps_2t_16k=med["box_energy_2t"],

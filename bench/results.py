@@ -25,8 +25,8 @@ def box_lines(o):
     b, ref = o, o["reference_path"]
     return [
         "## The thesis's box at its size (bench.box)", "",
-        f"Campaign 1's law and dt (Eq. 3.23, N = 15: dt = {b['dt_s']:.4e} s), path {b['path']} at "
-        f"{b['frequency_hz']:g} Hz from full amplitude, {b['steps']} timed steps, medians of {b['repeat']} alternating "
+        f"Campaign 1's law and dt (Eq. 3.23, N = 15: dt = {b['box_dt_s']:.4e} s), path {b['box_path']} at "
+        f"{b['box_frequency_hz']:g} Hz from full amplitude, {b['box_steps']} timed steps, medians of {b['box_repeat']} alternating "
         f"runs. Box: {b['box_specimen']['source']} ({b['box_specimen']['n']} spheres in "
         f"{b['box_specimen']['edge_m'] * 1e3:g} mm, Z {b['box_specimen']['Z']:.2f}); periodic: "
         f"{b['periodic_specimen']['source']} ({b['periodic_specimen']['n']}, Z {b['periodic_specimen']['Z']:.2f}). "
@@ -122,10 +122,11 @@ def write_results(o, a, path):
         f"{o['reorder_gain_largest']:.2f}x at {o['largest_n']} (single runs, 1 thread, against creation order).",
         f"- Time per force-carrying contact and step (1 thread): **{o['ext_ns_per_contact_step']:.0f} ns**.",
         f"- One reference campaign-1 path (16,672 particles, 5 Hz, 70 cycles = {o['reference_path_steps']/1e6:.0f} M "
-        f"steps at this dt), at the measured {o['reference_path_pps']/1e6:.2f} M particle-steps/s "
+        f"steps at {'campaign 1' if 'box_dt_s' in o else 'this bench'}'s dt), at the measured {o['reference_path_pps']/1e6:.2f} M particle-steps/s "
         f"(N = {o['reference_path_pps_at_n']}, 1 thread): **{o['reference_path_wall_h']:.0f} h** per path "
         "and core; with one path per core, two paths in that time"
-        + (f"; one path on both cores (2 threads, N = {o.get('threads_n')}): {o['reference_path_wall_h_2t']:.0f} h"
+        + (f"; one path on both cores (2 threads, N = {o.get('threads_n')}): "
+           f"{o.get('reference_path_wall_h_2t_periodic', o.get('reference_path_wall_h_2t')):.0f} h"
            if "reference_path_wall_h_2t" in o else "")
         + (f"; as the campaigns run a path (1 thread, creation order, N = {o.get('threads_n')}: "
            f"{o['ext_pps_1t_16k_no_reorder']/1e6:.2f} M, median of {_all(o['ext_pps_1t_16k_no_reorder_all'])} M): "
