@@ -27,9 +27,19 @@ def _txt(c, bound):
     return f"> {c:.1f}" if bound else f"{c:.1f}"
 
 
-def _where(r):
+def run_where(r):
     """A run's boundary, and its seed where it is not the default specimen's."""
     return r["boundary"] + (f", seed {r['seed']}" if r.get("seed") else "")
+
+
+def longest_runs(runs, key, cycles=lambda r: r["cycles_run"]):
+    """{key(run): run}, the longer where a path was run twice (SHV to 100 and on to 200 cycles)."""
+    out = {}
+    for r in runs:
+        k = key(r)
+        if k not in out or cycles(r) > cycles(out[k]):
+            out[k] = r
+    return out
 
 
 def findings(rep):
@@ -43,10 +53,9 @@ def findings(rep):
             rows.append([f"K0 of the specimen ({label}), central cube", f"{t['K0']:g} at e = {t['e']:g}",
                          f"{s['K0_cube']:.3f}", "agrees" if ok else "disagrees", "within 0.05"])
     by = {}
-    for r in rep["runs"]:      # a path run twice (SHV to 100 and to 200 cycles): the longer run
-        d = by.setdefault((r["boundary"], r["size"], r["e_box"], r.get("seed", 0)), {})
-        if r["path"] not in d or r["cycles_run"] > d[r["path"]]["cycles_run"]:
-            d[r["path"]] = r
+    for (where, path), r in longest_runs(rep["runs"], lambda r: ((r["boundary"], r["size"], r["e_box"],
+                                                                   r.get("seed", 0)), r["path"])).items():
+        by.setdefault(where, {})[path] = r
     for (boundary, size, e, seed), paths in sorted(by.items(), key=lambda kv: str(kv[0])):
         where = f"{boundary}, {size}, e = {e:g}" + (f", seed {seed}" if seed else "")
         shv, rsn0 = paths.get("SHV"), paths.get("Rayleigh_RSN0")
@@ -119,12 +128,12 @@ def blocks(rep, out_dir):
           R.heading("Runs")]
     b.append(R.table(["boundary", "size", "e", "path", "liquefied", "cycles", "RNDE nominal", "RNDE delivered",
                       "RNDE dissipation"],
-                     [[_where(r), r["size"], r["e_box"], r["path"], r["liquefied"], _txt(*_cycles(r)),
+                     [[run_where(r), r["size"], r["e_box"], r["path"], r["liquefied"], _txt(*_cycles(r)),
                        r["rnde_nominal"], r["rnde_delivered"], r["rnde_dissipation"]] for r in rep["runs"]]))
     b.append(R.heading("Key figures"))
     b += [R.figure(out_dir / f, f) for f in rep.get("figures", [])]
     b += [R.heading("The runs' folders"),
-          R.links([(f"{_where(r)} {r['path']} e = {r['e_box']:g}", f"{r['dir']}/README.md") for r in rep["runs"]])]
+          R.links([(f"{run_where(r)} {r['path']} e = {r['e_box']:g}", f"{r['dir']}/README.md") for r in rep["runs"]])]
     return b
 
 

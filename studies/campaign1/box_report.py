@@ -27,7 +27,7 @@ import numpy as np
 
 from engine_ext.atomic_io import atomic_write_text
 
-from studies.campaign1 import box_page, box_study, delivered
+from studies.campaign1 import box_page, box_study, delivered, thesis_search
 from studies.campaign1.thesis_specimen import THESIS_EDGE_M
 from studies.core.parameters import THESIS
 from studies.core.runner import read_columns
@@ -265,11 +265,8 @@ def seed_figure(found, size):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, axes = plt.subplots(1, len(seeds), figsize=(4.5 * len(seeds), 4), sharey=True, squeeze=False)
-    longest = {}       # a path run twice (to 100 and on to 200 cycles): the longer run
-    for r in found:
-        k = (r["seed"], r["path"])
-        if r["boundary"] == "six_walls" and (k not in longest or r["summary"]["cycles_run"] > longest[k]["summary"]["cycles_run"]):
-            longest[k] = r
+    longest = box_page.longest_runs([r for r in found if r["boundary"] == "six_walls"], lambda r: (r["seed"], r["path"]),
+                                    cycles=lambda r: r["summary"]["cycles_run"])
     for ax, seed in zip(axes[0], seeds):
         for r in sorted(longest.values(), key=lambda x: box_study.PATHS.index(x["path"])):
             if r["seed"] != seed or r["path"] not in SEED_PATHS:
@@ -297,25 +294,22 @@ SEED_PATHS = ("SHV", "Love_AR1", "Rayleigh_RSN0", "Rayleigh_RSN1")
 def seed_rows(rep):
     """Per seed of the box's quick recipe: the cube's p' at the start and N_L(SHV) / N_L(RSN 0),
     by the engine's criterion and by the cube's (a lower bound where SHV did not liquefy)."""
-    out = []
+    def n(r):
+        return r["cycles_to_liquefaction"] if r["liquefied"] else r["cycles_run"]
     by = {}
-    for r in rep["runs"]:
-        if r["boundary"] == "six_walls" and r["size"] == "quick":
-            by.setdefault(r["seed"], {}).setdefault(r["path"], []).append(r)
+    for (seed, path), r in box_page.longest_runs([r for r in rep["runs"] if r["boundary"] == "six_walls"
+                                                  and r["size"] == "quick"], lambda r: (r["seed"], r["path"])).items():
+        by.setdefault(seed, {})[path] = r
+    out = []
     for seed, paths in sorted(by.items()):
         if "SHV" not in paths or "Rayleigh_RSN0" not in paths:
             continue
-        shv = max(paths["SHV"], key=lambda r: r["cycles_run"])
-        rsn = paths["Rayleigh_RSN0"][0]
-        label = "e0.79" + (f"_s{seed}" if seed else "")
-        spec = rep["specimens"].get(f"quick_{label}", {})
-        def n(r):
-            return r["cycles_to_liquefaction"] if r["liquefied"] else r["cycles_run"]
+        shv, rsn = paths["SHV"], paths["Rayleigh_RSN0"]
+        spec = rep["specimens"].get(f"quick_{thesis_search.specimen_label(0.79, seed=seed)}", {})
         cube = (shv["cycle_cube_below_1kPa"] or shv["cycles_run"]) / rsn["cycle_cube_below_1kPa"] \
             if rsn["cycle_cube_below_1kPa"] else None
         out.append(dict(seed=seed, p_cube0_kPa=spec.get("p_cube_kPa"), K0_cube=spec.get("K0_cube"),
-                        cycles={p: n(max(v, key=lambda r: r["cycles_run"])) for p, v in paths.items()},
-                        liquefied={p: max(v, key=lambda r: r["cycles_run"])["liquefied"] for p, v in paths.items()},
+                        cycles={p: n(r) for p, r in paths.items()}, liquefied={p: r["liquefied"] for p, r in paths.items()},
                         ratio_engine=n(shv) / n(rsn), ratio_cube=cube,
                         bound="exact" if shv["liquefied"] else "lower bound: SHV did not liquefy"))
     return out
@@ -421,8 +415,7 @@ def tables_md(rep):
                                                 box_study.PATHS.index(r["path"]))):
         th = THESIS_CYCLES_E075.get(r["path"])
         le = "<= " if r["rnde_kind"] and r["rnde_kind"].startswith("upper") and r["rnde_nominal"] is not None else ""
-        b = r["boundary"] + (f", seed {r['seed']}" if r.get("seed") else "")
-        L.append(f"| {b} | {r['size']} | {r['e_box']:g} | {r['path']} | {r['liquefied']} | "
+        L.append(f"| {box_page.run_where(r)} | {r['size']} | {r['e_box']:g} | {r['path']} | {r['liquefied']} | "
                  f"{_f(r['cycles_to_liquefaction'] if r['liquefied'] else r['cycles_run'], '{:.2f}')}"
                  f"{'' if r['liquefied'] else ' (not liquefied)'} | {_f(r['cycle_cube_below_1kPa'], '{:.2f}')} | {le}{_f(r['rnde_nominal'])} | {le}{_f(r['rnde_delivered'])} | "
                  f"{le}{_f(r['rnde_dissipation'])} | {'-' if th is None else f'{th[0]}-{th[1]}'} |")

@@ -126,25 +126,22 @@ def write_tables(size, cache=None, cycles=100, max_wall=None, labels=None, paths
     root = f"results/campaign1_box/runs/{size}"
     freq = 240     # the quick rate at both sizes: the rate study ruled rate out (issue 27)
     dt_out = 0 if size == "quick" else repr(1.0 / (freq * 48))   # reference: quick's 48 outputs a cycle, not every 2 ms
-    rows_box, rows_per = [], []
     paths_given, paths = paths, list(paths or (PATHS if size == "quick" else REFERENCE_PATHS))
+    specs = []      # (label, specimen file, box e, output root, twin's e or None: other seeds have no twin)
     for label, spec in box_specimens(size, cache).items():
         if (labels and label not in labels) or (not labels and seed_of(label)):
             continue
         rel = spec.relative_to(ROOT) if spec.is_absolute() and ROOT in spec.parents else spec
-        e = round(e_box(size, label, cache), 3)
-        out = f"{root}_six_walls" + (f"_s{seed_of(label)}" if seed_of(label) else "")
-        for key in paths:
-            rows_box.append(f"{key}_{label}_box  '{key}'  {e:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  "
-                            f"'{rel}'  '{out}'  0  {dt_out}  1")
-        if seed_of(label):
-            continue
-        em = matched_e(size, label, cache)
-        for key in (paths if size == "quick" else ("SHV", "Rayleigh_RSN0")):
-            rows_per.append(f"{key}_{label}_per  '{key}'  {em:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  ''  "
-                            f"'{root}_periodic'  1  {dt_out}  1")
-    for rows in (rows_box, rows_per):      # path by path, each path's specimens together (a stable sort)
-        rows.sort(key=lambda r: paths.index(r.split("'")[1]))
+        seed = seed_of(label)
+        specs.append((label, rel, round(e_box(size, label, cache), 3),
+                      f"{root}_six_walls" + (f"_s{seed}" if seed else ""), None if seed else matched_e(size, label, cache)))
+    twin_paths = paths if size == "quick" else [k for k in paths if k in ("SHV", "Rayleigh_RSN0")]
+    # path by path, each path's specimens together
+    rows_box = [f"{key}_{label}_box  '{key}'  {e:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  "
+                f"'{rel}'  '{out}'  0  {dt_out}  1" for key in paths for label, rel, e, out, _ in specs]
+    rows_per = [f"{key}_{label}_per  '{key}'  {em:g}  '{mode}'  {cycles}  {freq}  {max_wall}  'specimen'  ''  "
+                f"'{root}_periodic'  1  {dt_out}  1" for key in twin_paths for label, _, _, _, em in specs
+                if em is not None]
     if not rows_box:      # an empty table would be a file that runs nothing and reads as a campaign
         raise FileNotFoundError(f"size: no thesis-way specimen of size {size} yet (make it with `/usr/bin/python3 -m "
                                 f"studies.campaign1.thesis_search --size {size} --e 0.75`); no table written")
@@ -177,7 +174,6 @@ def main(argv=None):
     ap.add_argument("--cache", default=None)
     ap.add_argument("--cycles", type=int, default=2, help="delivered: cycles at full amplitude (default 2)")
     a = ap.parse_args(argv)
-    a.paths_given, a.paths = a.paths, a.paths or PATHS
     try:
         if a.what == "specimens":
             for e in a.e:
@@ -188,9 +184,9 @@ def main(argv=None):
                 p, spec, _ = periodic_twin(a.size, label, a.cache)
                 print(f"[matched] {label}: {p} (e = {float(spec.summary()['void_ratio']):.4f})", flush=True)
         elif a.what == "delivered":
-            delivered_table(a.size, a.cache, a.paths, a.labels, a.cycles)
+            delivered_table(a.size, a.cache, a.paths or PATHS, a.labels, a.cycles)
         else:
-            for name in write_tables(a.size, a.cache, labels=a.labels, paths=a.paths_given, tag=a.tag):
+            for name in write_tables(a.size, a.cache, labels=a.labels, paths=a.paths, tag=a.tag):
                 print(name)
         return 0
     except (T.PreparationError, FileNotFoundError, KeyError) as exc:
